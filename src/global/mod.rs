@@ -1,0 +1,1 @@
+//! Stage module: global (see ARCHITECTURE.md).

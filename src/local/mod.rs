@@ -1,0 +1,1 @@
+//! Stage module: local (see ARCHITECTURE.md).

@@ -1,0 +1,1 @@
+//! Stage module: render (see ARCHITECTURE.md).

@@ -1,0 +1,454 @@
+//! The scene: convex, planar, one-sided polygons with RGB materials.
+//!
+//! Every way of building a scene (script builders, OBJ import, tests) goes
+//! through [`Scene::add_polygon`], which validates and, where needed, splits
+//! the input, so the solver only ever sees convex planar polygons.
+//!
+//! Conventions: the front of a polygon is the side of its counter-clockwise
+//! normal (right-hand rule). The builders treat +y as up (as OBJ files and
+//! the Cornell box data do). Polygon ids are dense indices in insertion
+//! order; a face split into k convex pieces takes k consecutive ids, its
+//! first piece keeping the first.
+
+mod builders;
+pub mod obj;
+mod spectrum;
+
+use crate::geom::{Aabb, ConvexPolygon2, DVec2, DVec3, Frame, convex_decompose, newell_normal};
+pub use spectrum::Spectrum;
+
+/// Index of a polygon in its scene (insertion order, from 0).
+pub type PolygonId = usize;
+
+/// A diffuse material: reflectance ρ in [0,1) and emission as exitance E ≥ 0
+/// (W/m²), per RGB channel.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Material {
+    /// Diffuse reflectance per channel, in [0, 1).
+    pub reflectance: Spectrum,
+    /// Emitted exitance per channel, ≥ 0.
+    pub emission: Spectrum,
+}
+
+impl Material {
+    /// A non-emitting diffuse reflector.
+    pub fn diffuse(reflectance: Spectrum) -> Material {
+        Material {
+            reflectance,
+            emission: Spectrum::ZERO,
+        }
+    }
+
+    /// A black emitter.
+    pub fn emitter(emission: Spectrum) -> Material {
+        Material {
+            reflectance: Spectrum::ZERO,
+            emission,
+        }
+    }
+
+    /// The grey given to faces whose material is missing.
+    pub const DEFAULT_GREY: Material = Material {
+        reflectance: Spectrum([0.5, 0.5, 0.5]),
+        emission: Spectrum::ZERO,
+    };
+
+    /// Checks the physical ranges.
+    pub fn validate(&self) -> Result<(), SceneError> {
+        for (c, &r) in self.reflectance.0.iter().enumerate() {
+            if !(0.0..1.0).contains(&r) {
+                return Err(SceneError::Reflectance { channel: c, value: r });
+            }
+        }
+        for (c, &e) in self.emission.0.iter().enumerate() {
+            if !(e >= 0.0 && e.is_finite()) {
+                return Err(SceneError::Emission { channel: c, value: e });
+            }
+        }
+        Ok(())
+    }
+
+    /// True when any channel emits.
+    pub fn is_emitter(&self) -> bool {
+        self.emission.max_channel() > 0.0
+    }
+}
+
+/// A convex planar one-sided polygon of the scene.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Polygon {
+    /// World-space vertices, counter-clockwise seen from the front.
+    pub vertices: Vec<DVec3>,
+    /// Local frame: origin at the first vertex, `n` the front normal.
+    pub frame: Frame,
+    /// The vertices in frame coordinates (counter-clockwise, convex).
+    pub outline: ConvexPolygon2,
+    /// Area in m².
+    pub area: f64,
+    /// Area centroid.
+    pub centroid: DVec3,
+    /// Material.
+    pub material: Material,
+}
+
+impl Polygon {
+    /// Front normal (unit).
+    #[inline]
+    pub fn normal(&self) -> DVec3 {
+        self.frame.n
+    }
+
+    /// Bounding box of the vertices.
+    pub fn bounds(&self) -> Aabb {
+        Aabb::of_points(self.vertices.iter().copied())
+    }
+
+    /// Length of the bounding-box diagonal.
+    pub fn size(&self) -> f64 {
+        self.bounds().diagonal()
+    }
+
+    /// Builds a polygon from vertices already known to be convex, planar and
+    /// counter-clockwise about `normal`.
+    fn from_convex(vertices: Vec<DVec3>, material: Material) -> Polygon {
+        let normal = newell_normal(&vertices).normalize();
+        let hint = vertices[1] - vertices[0];
+        let frame = Frame::new(vertices[0], normal, hint);
+        let outline = ConvexPolygon2::new(vertices.iter().map(|&p| frame.to_local(p)).collect());
+        let area = outline.area();
+        let centroid = frame.to_world(outline.centroid());
+        Polygon {
+            vertices,
+            frame,
+            outline,
+            area,
+            centroid,
+            material,
+        }
+    }
+}
+
+/// Something survivable that happened while building a scene.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Diagnostic {
+    /// Where: a face, a file line, a polygon id.
+    pub location: String,
+    /// What happened and what was done about it.
+    pub message: String,
+}
+
+impl std::fmt::Display for Diagnostic {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: {}", self.location, self.message)
+    }
+}
+
+/// Why a polygon or scene was rejected.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum SceneError {
+    /// Fewer than three distinct vertices.
+    #[error("a polygon needs at least 3 distinct vertices, got {0}")]
+    TooFewVertices(usize),
+    /// More vertices than the limit.
+    #[error("a polygon may have at most {limit} vertices, got {count}")]
+    TooManyVertices {
+        /// Vertices given.
+        count: usize,
+        /// The limit.
+        limit: usize,
+    },
+    /// A NaN or infinite coordinate.
+    #[error("vertex {index} has a non-finite coordinate {value:?}")]
+    NonFinite {
+        /// Vertex index within the face.
+        index: usize,
+        /// The offending point.
+        value: [f64; 3],
+    },
+    /// Zero area or all vertices collinear.
+    #[error("the polygon is degenerate (zero area or collinear vertices)")]
+    Degenerate,
+    /// The outline crosses itself.
+    #[error("the polygon's outline intersects itself")]
+    SelfIntersecting,
+    /// Reflectance outside [0, 1).
+    #[error("reflectance channel {channel} is {value}; expected a value in [0, 1)")]
+    Reflectance {
+        /// 0, 1, 2 for r, g, b.
+        channel: usize,
+        /// The value given.
+        value: f64,
+    },
+    /// Negative or non-finite emission.
+    #[error("emission channel {channel} is {value}; expected a finite value ≥ 0")]
+    Emission {
+        /// 0, 1, 2 for r, g, b.
+        channel: usize,
+        /// The value given.
+        value: f64,
+    },
+    /// The scene holds more polygons than allowed.
+    #[error("the scene may hold at most {0} polygons")]
+    TooManyPolygons(usize),
+}
+
+/// Most vertices accepted in one input face.
+pub const MAX_FACE_VERTICES: usize = 100_000;
+/// Most polygons in one scene (a budget against runaway scripts).
+pub const MAX_POLYGONS: usize = 4_000_000;
+
+/// Relative planarity tolerance: a vertex farther than this times the face
+/// size from the best-fit plane makes the face non-planar.
+pub const PLANARITY_TOLERANCE: f64 = 1e-6;
+
+/// A polygonal scene.
+#[derive(Clone, Debug, Default)]
+pub struct Scene {
+    /// Polygons, indexed by [`PolygonId`].
+    pub polygons: Vec<Polygon>,
+    /// Warnings raised while building (splits, defaults).
+    pub diagnostics: Vec<Diagnostic>,
+}
+
+impl Scene {
+    /// An empty scene.
+    pub fn new() -> Scene {
+        Scene::default()
+    }
+
+    /// Number of polygons.
+    pub fn polygon_count(&self) -> usize {
+        self.polygons.len()
+    }
+
+    /// Ids of the polygons that emit.
+    pub fn emitters(&self) -> Vec<PolygonId> {
+        (0..self.polygons.len())
+            .filter(|&i| self.polygons[i].material.is_emitter())
+            .collect()
+    }
+
+    /// Bounding box of all polygons.
+    pub fn bounds(&self) -> Aabb {
+        self.polygons
+            .iter()
+            .fold(Aabb::EMPTY, |b, p| b.union(&p.bounds()))
+    }
+
+    /// The scene's size: its bounding-box diagonal (1 for an empty scene), the
+    /// scale for relative geometric tolerances.
+    pub fn size(&self) -> f64 {
+        let d = self.bounds().diagonal();
+        if d > 0.0 { d } else { 1.0 }
+    }
+
+    /// The largest exitance channel of any emitter (1 when nothing emits): the
+    /// scale for relative radiometric tolerances.
+    pub fn brightest_exitance(&self) -> f64 {
+        let m = self
+            .polygons
+            .iter()
+            .map(|p| p.material.emission.max_channel())
+            .fold(0.0, f64::max);
+        if m > 0.0 { m } else { 1.0 }
+    }
+
+    /// Adds a planar face with vertices counter-clockwise about its front.
+    ///
+    /// Convex planar faces are stored as given (duplicate consecutive
+    /// vertices and straight-angle vertices removed). Non-convex faces are
+    /// split into convex pieces and non-planar faces into triangles, each with
+    /// a warning in [`Scene::diagnostics`]. Returns the ids of the pieces
+    /// (consecutive; the first piece keeps the first id).
+    pub fn add_polygon(&mut self, points: &[DVec3], material: Material) -> Result<Vec<PolygonId>, SceneError> {
+        let pieces = convex_pieces(points)?;
+        material.validate()?;
+        if self.polygons.len() + pieces.pieces.len() > MAX_POLYGONS {
+            return Err(SceneError::TooManyPolygons(MAX_POLYGONS));
+        }
+        let first = self.polygons.len();
+        if let Some(note) = pieces.note {
+            self.diagnostics.push(Diagnostic {
+                location: format!("polygon {first}"),
+                message: note,
+            });
+        }
+        for verts in pieces.pieces {
+            self.polygons.push(Polygon::from_convex(verts, material));
+        }
+        Ok((first..self.polygons.len()).collect())
+    }
+
+    /// Appends already-validated convex pieces (see [`convex_pieces`]),
+    /// returning their ids. Used by importers that number pieces themselves.
+    pub fn push_pieces(&mut self, pieces: &ConvexPieces, range: std::ops::Range<usize>, material: Material) -> Vec<PolygonId> {
+        let first = self.polygons.len();
+        for verts in &pieces.pieces[range] {
+            self.polygons.push(Polygon::from_convex(verts.clone(), material));
+        }
+        (first..self.polygons.len()).collect()
+    }
+}
+
+/// The convex planar pieces of one input face.
+#[derive(Clone, Debug)]
+pub struct ConvexPieces {
+    /// World-space vertex rings, each convex, counter-clockwise about `normal`.
+    pub pieces: Vec<Vec<DVec3>>,
+    /// The face's best-fit front normal (unit); each piece's own normal may
+    /// differ for a non-planar face.
+    pub normal: DVec3,
+    /// A warning when the face had to be split.
+    pub note: Option<String>,
+}
+
+/// Validates a face and cuts it into convex planar pieces (see
+/// [`Scene::add_polygon`] for the rules).
+pub fn convex_pieces(points: &[DVec3]) -> Result<ConvexPieces, SceneError> {
+    if points.len() > MAX_FACE_VERTICES {
+        return Err(SceneError::TooManyVertices {
+            count: points.len(),
+            limit: MAX_FACE_VERTICES,
+        });
+    }
+    for (i, p) in points.iter().enumerate() {
+        if !p.is_finite() {
+            return Err(SceneError::NonFinite {
+                index: i,
+                value: p.to_array(),
+            });
+        }
+    }
+    let size = Aabb::of_points(points.iter().copied()).diagonal();
+    if points.len() < 3 {
+        return Err(SceneError::TooFewVertices(points.len()));
+    }
+    if size <= 0.0 {
+        return Err(SceneError::Degenerate);
+    }
+    // Remove repeated vertices (closing duplicates too).
+    let dup_eps = size * 1e-12;
+    let mut ring: Vec<DVec3> = Vec::with_capacity(points.len());
+    for &p in points {
+        if ring.last().is_none_or(|q: &DVec3| (*q - p).length() > dup_eps) {
+            ring.push(p);
+        }
+    }
+    while ring.len() > 1 && (ring[0] - ring[ring.len() - 1]).length() <= dup_eps {
+        ring.pop();
+    }
+    if ring.len() < 3 {
+        return Err(SceneError::TooFewVertices(ring.len()));
+    }
+    let nn = newell_normal(&ring);
+    let area = 0.5 * nn.length();
+    if !(area > 1e-12 * size * size) {
+        return Err(SceneError::Degenerate);
+    }
+    let normal = nn / nn.length();
+    let frame = Frame::new(ring[0], normal, ring[1] - ring[0]);
+    let planar_tol = PLANARITY_TOLERANCE * size;
+    let planar = ring.iter().all(|&p| frame.height(p).abs() <= planar_tol);
+    let flat: Vec<DVec2> = ring.iter().map(|&p| frame.to_local(p)).collect();
+    // Drop straight-angle vertices so outlines are strictly convex where possible.
+    let straight_eps = 1e-12 * size * size;
+    let mut keep: Vec<usize> = Vec::with_capacity(ring.len());
+    let k = ring.len();
+    for i in 0..k {
+        let a = flat[(i + k - 1) % k];
+        let b = flat[i];
+        let c = flat[(i + 1) % k];
+        if (b - a).perp_dot(c - b).abs() > straight_eps || (b - a).dot(c - b) < 0.0 {
+            keep.push(i);
+        }
+    }
+    if keep.len() < 3 {
+        return Err(SceneError::Degenerate);
+    }
+    let ring: Vec<DVec3> = keep.iter().map(|&i| ring[i]).collect();
+    let flat: Vec<DVec2> = keep.iter().map(|&i| flat[i]).collect();
+    if !simple_ring(&flat) {
+        return Err(SceneError::SelfIntersecting);
+    }
+    let pieces = convex_decompose(&flat).ok_or(SceneError::SelfIntersecting)?;
+    if planar {
+        if pieces.len() == 1 {
+            let mut verts = ring;
+            // Project onto the plane so the stored polygon is exactly planar.
+            for p in &mut verts {
+                *p -= normal * frame.height(*p);
+            }
+            return Ok(ConvexPieces {
+                pieces: vec![verts],
+                normal,
+                note: None,
+            });
+        }
+        let n = pieces.len();
+        let pieces = pieces
+            .into_iter()
+            .map(|idx| idx.iter().map(|&i| ring[i] - normal * frame.height(ring[i])).collect())
+            .collect();
+        return Ok(ConvexPieces {
+            pieces,
+            normal,
+            note: Some(format!("non-convex face split into {n} convex pieces")),
+        });
+    }
+    // Non-planar: triangulate (every triangle is planar) keeping the
+    // orientation of the best-fit plane.
+    let mut tris: Vec<Vec<DVec3>> = Vec::new();
+    for idx in pieces {
+        for j in 1..idx.len() - 1 {
+            let t = vec![ring[idx[0]], ring[idx[j]], ring[idx[j + 1]]];
+            if 0.5 * (t[1] - t[0]).cross(t[2] - t[0]).length() > 1e-12 * size * size {
+                tris.push(t);
+            }
+        }
+    }
+    if tris.is_empty() {
+        return Err(SceneError::Degenerate);
+    }
+    let n = tris.len();
+    Ok(ConvexPieces {
+        pieces: tris,
+        normal,
+        note: Some(format!("non-planar face (beyond {PLANARITY_TOLERANCE:e} of its size) split into {n} triangles")),
+    })
+}
+
+/// True when no two non-adjacent edges of the ring intersect (O(n²) for
+/// small rings; large rings are checked on their bounding boxes first).
+fn simple_ring(p: &[DVec2]) -> bool {
+    use crate::geom::orient2d;
+    let n = p.len();
+    if n <= 3 {
+        return true;
+    }
+    if n > 2000 {
+        // Convex rings are simple; a cheap exact test covers the common case.
+        if ConvexPolygon2::new(p.to_vec()).is_convex() {
+            return true;
+        }
+    }
+    let cross = |a: DVec2, b: DVec2, c: DVec2, d: DVec2| {
+        let o1 = orient2d(a, b, c);
+        let o2 = orient2d(a, b, d);
+        let o3 = orient2d(c, d, a);
+        let o4 = orient2d(c, d, b);
+        o1 * o2 < 0.0 && o3 * o4 < 0.0
+    };
+    for i in 0..n {
+        let (a, b) = (p[i], p[(i + 1) % n]);
+        for j in (i + 2)..n {
+            if i == 0 && j == n - 1 {
+                continue;
+            }
+            if cross(a, b, p[j], p[(j + 1) % n]) {
+                return false;
+            }
+        }
+    }
+    true
+}

@@ -1,0 +1,1 @@
+//! OBJ/MTL import (tobj).

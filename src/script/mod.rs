@@ -1,0 +1,1 @@
+//! Stage module: script (see ARCHITECTURE.md).
