@@ -108,7 +108,12 @@ mod tests {
 
     #[test]
     fn parallel_rectangle_matches_howell() {
-        for &(a, b, c) in &[(1.0, 1.0, 1.0), (2.0, 0.5, 1.0), (0.1, 3.0, 0.7), (5.0, 5.0, 0.2)] {
+        for &(a, b, c) in &[
+            (1.0, 1.0, 1.0),
+            (2.0, 0.5, 1.0),
+            (0.1, 3.0, 0.7),
+            (5.0, 5.0, 0.2),
+        ] {
             // Rectangle at height c, facing down, corner above the origin.
             let verts = [
                 DVec3::new(0.0, 0.0, c),

@@ -10,13 +10,14 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod control;
 pub mod disc;
-pub mod geom;
-pub mod scene;
 pub mod formfactor;
-pub mod trace;
+pub mod geom;
 pub mod global;
 pub mod linking;
 pub mod local;
 pub mod render;
+pub mod scene;
 pub mod script;
+pub mod trace;

@@ -126,10 +126,20 @@ impl DiscontinuitySet {
             per_polygon: self
                 .per_polygon
                 .iter()
-                .map(|v| v.iter().filter(|s| orders.contains(&s.order)).copied().collect())
+                .map(|v| {
+                    v.iter()
+                        .filter(|s| orders.contains(&s.order))
+                        .copied()
+                        .collect()
+                })
                 .collect(),
             sources: self.sources.clone(),
-            orders: self.orders.iter().filter(|o| orders.contains(o)).copied().collect(),
+            orders: self
+                .orders
+                .iter()
+                .filter(|o| orders.contains(o))
+                .copied()
+                .collect(),
             stats: self.stats.clone(),
         }
     }

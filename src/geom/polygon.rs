@@ -147,7 +147,11 @@ impl ConvexPolygon2 {
 
     /// Splits along `line` into (left, right). A side is `None` when it
     /// would be empty or thinner than `eps`.
-    pub fn split(&self, line: &Line2, eps: f64) -> (Option<ConvexPolygon2>, Option<ConvexPolygon2>) {
+    pub fn split(
+        &self,
+        line: &Line2,
+        eps: f64,
+    ) -> (Option<ConvexPolygon2>, Option<ConvexPolygon2>) {
         let k = self.points.len();
         let d: Vec<f64> = self
             .points

@@ -6,29 +6,55 @@ use crate::geom::DVec3;
 
 impl Scene {
     /// Adds the parallelogram with corners o, o+u, o+u+v, o+v; front = u × v.
-    pub fn add_quad(&mut self, o: DVec3, u: DVec3, v: DVec3, material: Material) -> Result<PolygonId, SceneError> {
+    pub fn add_quad(
+        &mut self,
+        o: DVec3,
+        u: DVec3,
+        v: DVec3,
+        material: Material,
+    ) -> Result<PolygonId, SceneError> {
         let ids = self.add_polygon(&[o, o + u, o + u + v, o + v], material)?;
         Ok(ids[0])
     }
 
     /// Adds an axis-aligned box with outward faces, in the order
     /// −x, +x, −y (bottom), +y (top), −z, +z.
-    pub fn add_box(&mut self, min: DVec3, max: DVec3, material: Material) -> Result<Vec<PolygonId>, SceneError> {
+    pub fn add_box(
+        &mut self,
+        min: DVec3,
+        max: DVec3,
+        material: Material,
+    ) -> Result<Vec<PolygonId>, SceneError> {
         self.add_box_faces(min, max, material, false)
     }
 
     /// Adds a room: an axis-aligned box whose faces point inward, in the
     /// order floor (−y), ceiling (+y), walls −x, +x, −z, +z.
-    pub fn add_room(&mut self, min: DVec3, max: DVec3, material: Material) -> Result<Vec<PolygonId>, SceneError> {
+    pub fn add_room(
+        &mut self,
+        min: DVec3,
+        max: DVec3,
+        material: Material,
+    ) -> Result<Vec<PolygonId>, SceneError> {
         let ids = self.add_box_faces(min, max, material, true)?;
         // add_box_faces orders −x, +x, −y, +y, −z, +z; rooms list floor first.
         Ok(vec![ids[2], ids[3], ids[0], ids[1], ids[4], ids[5]])
     }
 
-    fn add_box_faces(&mut self, min: DVec3, max: DVec3, material: Material, inward: bool) -> Result<Vec<PolygonId>, SceneError> {
+    fn add_box_faces(
+        &mut self,
+        min: DVec3,
+        max: DVec3,
+        material: Material,
+        inward: bool,
+    ) -> Result<Vec<PolygonId>, SceneError> {
         let (lo, hi) = (min.min(max), min.max(max));
         let d = hi - lo;
-        let (dx, dy, dz) = (DVec3::new(d.x, 0.0, 0.0), DVec3::new(0.0, d.y, 0.0), DVec3::new(0.0, 0.0, d.z));
+        let (dx, dy, dz) = (
+            DVec3::new(d.x, 0.0, 0.0),
+            DVec3::new(0.0, d.y, 0.0),
+            DVec3::new(0.0, 0.0, d.z),
+        );
         // Each face as (origin, u, v) with u × v outward.
         let faces = [
             (lo, dz, dy),
@@ -53,7 +79,12 @@ impl Scene {
     /// Adds a prism: the base polygon (counter-clockwise seen from the side
     /// `height` points to) extruded along `height`. Faces point outward, in
     /// the order base, top, then one side per base edge.
-    pub fn add_prism(&mut self, base: &[DVec3], height: DVec3, material: Material) -> Result<Vec<PolygonId>, SceneError> {
+    pub fn add_prism(
+        &mut self,
+        base: &[DVec3],
+        height: DVec3,
+        material: Material,
+    ) -> Result<Vec<PolygonId>, SceneError> {
         let k = base.len();
         if k < 3 {
             return Err(SceneError::TooFewVertices(k));
@@ -74,7 +105,12 @@ impl Scene {
     /// Adds a pyramid: the base polygon (counter-clockwise seen from the
     /// apex side) and one triangle per base edge up to `apex`. Faces point
     /// outward, base first.
-    pub fn add_pyramid(&mut self, base: &[DVec3], apex: DVec3, material: Material) -> Result<Vec<PolygonId>, SceneError> {
+    pub fn add_pyramid(
+        &mut self,
+        base: &[DVec3],
+        apex: DVec3,
+        material: Material,
+    ) -> Result<Vec<PolygonId>, SceneError> {
         let k = base.len();
         if k < 3 {
             return Err(SceneError::TooFewVertices(k));
@@ -113,7 +149,9 @@ mod tests {
     #[test]
     fn room_faces_point_inward_floor_first() {
         let mut s = Scene::new();
-        let ids = s.add_room(DVec3::ZERO, DVec3::new(4.0, 3.0, 5.0), grey()).unwrap();
+        let ids = s
+            .add_room(DVec3::ZERO, DVec3::new(4.0, 3.0, 5.0), grey())
+            .unwrap();
         let c = DVec3::new(2.0, 1.5, 2.5);
         for p in &s.polygons {
             assert!((p.centroid - c).dot(p.normal()) < 0.0);
@@ -124,15 +162,21 @@ mod tests {
     #[test]
     fn prism_and_pyramid_outward() {
         let mut s = Scene::new();
-        let base = [DVec3::new(0.0, 0.0, 0.0), DVec3::new(0.0, 0.0, 1.0), DVec3::new(1.0, 0.0, 0.0)];
+        let base = [
+            DVec3::new(0.0, 0.0, 0.0),
+            DVec3::new(0.0, 0.0, 1.0),
+            DVec3::new(1.0, 0.0, 0.0),
+        ];
         // Counter-clockwise seen from +y: (0,0,0) → (0,0,1) → (1,0,0).
-        s.add_prism(&base, DVec3::new(0.0, 2.0, 0.0), grey()).unwrap();
+        s.add_prism(&base, DVec3::new(0.0, 2.0, 0.0), grey())
+            .unwrap();
         let c = DVec3::new(1.0 / 3.0, 1.0, 1.0 / 3.0);
         for p in &s.polygons {
             assert!((p.centroid - c).dot(p.normal()) > 0.0, "{:?}", p.normal());
         }
         let mut s = Scene::new();
-        s.add_pyramid(&base, DVec3::new(0.3, 1.0, 0.3), grey()).unwrap();
+        s.add_pyramid(&base, DVec3::new(0.3, 1.0, 0.3), grey())
+            .unwrap();
         let c = DVec3::new(0.3, 0.25, 0.3);
         for p in &s.polygons {
             assert!((p.centroid - c).dot(p.normal()) > 0.0);

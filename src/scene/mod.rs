@@ -57,12 +57,18 @@ impl Material {
     pub fn validate(&self) -> Result<(), SceneError> {
         for (c, &r) in self.reflectance.0.iter().enumerate() {
             if !(0.0..1.0).contains(&r) {
-                return Err(SceneError::Reflectance { channel: c, value: r });
+                return Err(SceneError::Reflectance {
+                    channel: c,
+                    value: r,
+                });
             }
         }
         for (c, &e) in self.emission.0.iter().enumerate() {
             if !(e >= 0.0 && e.is_finite()) {
-                return Err(SceneError::Emission { channel: c, value: e });
+                return Err(SceneError::Emission {
+                    channel: c,
+                    value: e,
+                });
             }
         }
         Ok(())
@@ -261,7 +267,11 @@ impl Scene {
     /// split into convex pieces and non-planar faces into triangles, each with
     /// a warning in [`Scene::diagnostics`]. Returns the ids of the pieces
     /// (consecutive; the first piece keeps the first id).
-    pub fn add_polygon(&mut self, points: &[DVec3], material: Material) -> Result<Vec<PolygonId>, SceneError> {
+    pub fn add_polygon(
+        &mut self,
+        points: &[DVec3],
+        material: Material,
+    ) -> Result<Vec<PolygonId>, SceneError> {
         let pieces = convex_pieces(points)?;
         material.validate()?;
         if self.polygons.len() + pieces.pieces.len() > MAX_POLYGONS {
@@ -282,10 +292,16 @@ impl Scene {
 
     /// Appends already-validated convex pieces (see [`convex_pieces`]),
     /// returning their ids. Used by importers that number pieces themselves.
-    pub fn push_pieces(&mut self, pieces: &ConvexPieces, range: std::ops::Range<usize>, material: Material) -> Vec<PolygonId> {
+    pub fn push_pieces(
+        &mut self,
+        pieces: &ConvexPieces,
+        range: std::ops::Range<usize>,
+        material: Material,
+    ) -> Vec<PolygonId> {
         let first = self.polygons.len();
         for verts in &pieces.pieces[range] {
-            self.polygons.push(Polygon::from_convex(verts.clone(), material));
+            self.polygons
+                .push(Polygon::from_convex(verts.clone(), material));
         }
         (first..self.polygons.len()).collect()
     }
@@ -331,7 +347,10 @@ pub fn convex_pieces(points: &[DVec3]) -> Result<ConvexPieces, SceneError> {
     let dup_eps = size * 1e-12;
     let mut ring: Vec<DVec3> = Vec::with_capacity(points.len());
     for &p in points {
-        if ring.last().is_none_or(|q: &DVec3| (*q - p).length() > dup_eps) {
+        if ring
+            .last()
+            .is_none_or(|q: &DVec3| (*q - p).length() > dup_eps)
+        {
             ring.push(p);
         }
     }
@@ -388,7 +407,11 @@ pub fn convex_pieces(points: &[DVec3]) -> Result<ConvexPieces, SceneError> {
         let n = pieces.len();
         let pieces = pieces
             .into_iter()
-            .map(|idx| idx.iter().map(|&i| ring[i] - normal * frame.height(ring[i])).collect())
+            .map(|idx| {
+                idx.iter()
+                    .map(|&i| ring[i] - normal * frame.height(ring[i]))
+                    .collect()
+            })
             .collect();
         return Ok(ConvexPieces {
             pieces,
@@ -414,7 +437,9 @@ pub fn convex_pieces(points: &[DVec3]) -> Result<ConvexPieces, SceneError> {
     Ok(ConvexPieces {
         pieces: tris,
         normal,
-        note: Some(format!("non-planar face (beyond {PLANARITY_TOLERANCE:e} of its size) split into {n} triangles")),
+        note: Some(format!(
+            "non-planar face (beyond {PLANARITY_TOLERANCE:e} of its size) split into {n} triangles"
+        )),
     })
 }
 

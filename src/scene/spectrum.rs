@@ -60,12 +60,20 @@ impl Spectrum {
 
     /// Channel-wise maximum.
     pub fn max(self, o: Spectrum) -> Spectrum {
-        Spectrum([self.0[0].max(o.0[0]), self.0[1].max(o.0[1]), self.0[2].max(o.0[2])])
+        Spectrum([
+            self.0[0].max(o.0[0]),
+            self.0[1].max(o.0[1]),
+            self.0[2].max(o.0[2]),
+        ])
     }
 
     /// Channel-wise minimum.
     pub fn min(self, o: Spectrum) -> Spectrum {
-        Spectrum([self.0[0].min(o.0[0]), self.0[1].min(o.0[1]), self.0[2].min(o.0[2])])
+        Spectrum([
+            self.0[0].min(o.0[0]),
+            self.0[1].min(o.0[1]),
+            self.0[2].min(o.0[2]),
+        ])
     }
 
     /// Channel-wise absolute value.

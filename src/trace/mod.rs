@@ -72,7 +72,14 @@ impl Tracer {
     }
 
     /// Intersection parameter of a ray with one polygon, two-sided.
-    fn intersect(&self, i: usize, origin: DVec3, dir: DVec3, t_min: f64, t_max: f64) -> Option<f64> {
+    fn intersect(
+        &self,
+        i: usize,
+        origin: DVec3,
+        dir: DVec3,
+        t_min: f64,
+        t_max: f64,
+    ) -> Option<f64> {
         let p = &self.polygons[i];
         let denom = dir.dot(p.frame.n);
         if denom == 0.0 {
@@ -83,14 +90,18 @@ impl Tracer {
             return None;
         }
         let x = origin + dir * t;
-        p.outline
-            .contains(p.frame.to_local(x), 0.0)
-            .then_some(t)
+        p.outline.contains(p.frame.to_local(x), 0.0).then_some(t)
     }
 
     /// The closest polygon hit by `origin + t·dir` with `t` in (ε, t_max),
     /// skipping the polygons in `ignore`.
-    pub fn closest_hit(&self, origin: DVec3, dir: DVec3, t_max: f64, ignore: &[PolygonId]) -> Option<Hit> {
+    pub fn closest_hit(
+        &self,
+        origin: DVec3,
+        dir: DVec3,
+        t_max: f64,
+        ignore: &[PolygonId],
+    ) -> Option<Hit> {
         let t_min = 1e-9 * self.size / dir.length().max(f64::MIN_POSITIVE);
         let mut best: Option<Hit> = None;
         for i in 0..self.polygons.len() {
@@ -122,7 +133,12 @@ impl Tracer {
     /// convex polygon `a` to a point of convex polygon `b`: a conservative
     /// superset of the true occluders. An empty answer means the two are
     /// fully visible to each other.
-    pub fn shaft_candidates(&self, a: &[DVec3], b: &[DVec3], ignore: &[PolygonId]) -> Vec<PolygonId> {
+    pub fn shaft_candidates(
+        &self,
+        a: &[DVec3],
+        b: &[DVec3],
+        ignore: &[PolygonId],
+    ) -> Vec<PolygonId> {
         let bx = Aabb::of_points(a.iter().chain(b.iter()).copied());
         let eps = 1e-9 * self.size;
         (0..self.polygons.len())

@@ -1,0 +1,2 @@
+//! Benchmarks: disc (placeholder until the stage lands).
+fn main() {}

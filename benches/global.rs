@@ -1,0 +1,2 @@
+//! Benchmarks: global (placeholder until the stage lands).
+fn main() {}

@@ -1,0 +1,2 @@
+//! Benchmarks: local (placeholder until the stage lands).
+fn main() {}

@@ -1,0 +1,2 @@
+//! Benchmarks: render (placeholder until the stage lands).
+fn main() {}

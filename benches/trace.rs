@@ -1,0 +1,2 @@
+//! Benchmarks: trace (placeholder until the stage lands).
+fn main() {}

@@ -1,0 +1,10 @@
+//! The integration-test binary: one module per stage, plus the script
+//! acceptance harness.
+
+mod disc;
+mod global;
+mod local;
+mod obj;
+mod render;
+mod scripts;
+mod trace;
