@@ -5,9 +5,27 @@
 //!
 //! Every query is two-sided: a shadow ray is blocked by a polygon whichever
 //! side it meets.
+//!
+//! The structure is an obvhs CWBVH (8-wide, f32, compressed nodes) used only
+//! to find candidates, with enlarged boxes so it never drops one; the hit
+//! test itself is exact f64 on our convex polygons, shared with a
+//! brute-force reference the tests compare against. Answers therefore do not
+//! depend on the tree's layout: closest hits are the minimum of (t, id),
+//! candidate lists are sorted by id.
 
-use crate::geom::{Aabb, ConvexPolygon2, DVec3, Frame};
+mod bvh;
+mod prim;
+mod shaft;
+#[cfg(test)]
+mod tests;
+
+use rayon::prelude::*;
+
+use crate::geom::{Aabb, DVec3};
 use crate::scene::{PolygonId, Scene};
+use bvh::Bvh;
+use prim::{DUMMY, PrimSet};
+use shaft::Shaft;
 
 /// The nearest intersection along a ray.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -20,12 +38,24 @@ pub struct Hit {
     pub point: DVec3,
 }
 
-#[derive(Clone, Debug)]
-struct TracePolygon {
-    frame: Frame,
-    outline: ConvexPolygon2,
-    bounds: Aabb,
+/// Size figures of a built [`Tracer`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TracerStats {
+    /// Polygons indexed.
+    pub polygons: usize,
+    /// CWBVH nodes (8-wide).
+    pub nodes: usize,
+    /// Approximate heap memory of the structure and the prepared polygons.
+    pub bytes: usize,
 }
+
+/// Relative tolerance (times the scene size) of ray end points, box
+/// overlaps and shaft planes.
+const REL_EPS: f64 = 1e-9;
+/// Relative tolerance (times the scene size) by which a hit may fall outside
+/// a polygon edge and still count: closes cracks between polygons sharing an
+/// edge without visibly growing any polygon.
+const REL_EDGE_EPS: f64 = 1e-12;
 
 /// Ray, segment, shaft and box queries over a scene's polygons.
 ///
@@ -33,7 +63,15 @@ struct TracePolygon {
 /// can be shared between threads and stages.
 #[derive(Clone, Debug)]
 pub struct Tracer {
-    polygons: Vec<TracePolygon>,
+    /// Prepared polygons in the tree's leaf order (plus two padding entries).
+    set: PrimSet,
+    /// `None` for an empty scene.
+    bvh: Option<Bvh>,
+    /// Per polygon id: bounding box.
+    bounds: Vec<Aabb>,
+    /// Per polygon id: range of its vertices in `verts`.
+    vert_ranges: Vec<(u32, u32)>,
+    verts: Vec<DVec3>,
     /// Scene size (bounding-box diagonal) for relative epsilons.
     size: f64,
 }
@@ -41,29 +79,63 @@ pub struct Tracer {
 impl Tracer {
     /// Builds the structure over every polygon of `scene`.
     pub fn new(scene: &Scene) -> Tracer {
-        let polygons = scene
-            .polygons
-            .iter()
-            .map(|p| TracePolygon {
-                frame: p.frame,
-                outline: p.outline.clone(),
-                bounds: p.bounds(),
-            })
-            .collect();
+        let size = scene.size();
+        let n = scene.polygons.len();
+        let mut input = PrimSet {
+            edge_tol: REL_EDGE_EPS * size,
+            ..PrimSet::default()
+        };
+        let mut verts = Vec::new();
+        let mut vert_ranges = Vec::with_capacity(n);
+        let mut bounds = Vec::with_capacity(n);
+        for (i, p) in scene.polygons.iter().enumerate() {
+            input.push(i as u32, &p.vertices, p.frame.n, p.frame.origin);
+            let s = verts.len() as u32;
+            verts.extend_from_slice(&p.vertices);
+            vert_ranges.push((s, verts.len() as u32));
+            bounds.push(p.bounds());
+        }
+        if n == 0 {
+            return Tracer {
+                set: input,
+                bvh: None,
+                bounds,
+                vert_ranges,
+                verts,
+                size,
+            };
+        }
+        let bvh = Bvh::build(&bounds, scene.bounds(), size);
+        // Reorder the prepared polygons into leaf order for locality.
+        let mut set = PrimSet {
+            prims: Vec::with_capacity(n + 2),
+            edges: input.edges,
+            edge_tol: input.edge_tol,
+        };
+        for &k in &bvh.tree.primitive_indices {
+            match input.prims.get(k as usize) {
+                Some(p) => set.prims.push(p.clone()),
+                None => set.push_dummy(),
+            }
+        }
         Tracer {
-            polygons,
-            size: scene.size(),
+            set,
+            bvh: Some(bvh),
+            bounds,
+            vert_ranges,
+            verts,
+            size,
         }
     }
 
     /// Number of polygons indexed.
     pub fn len(&self) -> usize {
-        self.polygons.len()
+        self.bounds.len()
     }
 
     /// True when no polygon is indexed.
     pub fn is_empty(&self) -> bool {
-        self.polygons.is_empty()
+        self.bounds.is_empty()
     }
 
     /// The scene size the relative epsilons are based on.
@@ -71,30 +143,27 @@ impl Tracer {
         self.size
     }
 
-    /// Intersection parameter of a ray with one polygon, two-sided.
-    fn intersect(
-        &self,
-        i: usize,
-        origin: DVec3,
-        dir: DVec3,
-        t_min: f64,
-        t_max: f64,
-    ) -> Option<f64> {
-        let p = &self.polygons[i];
-        let denom = dir.dot(p.frame.n);
-        if denom == 0.0 {
-            return None;
+    /// Node count and memory of the structure.
+    pub fn stats(&self) -> TracerStats {
+        let prims = self.set.prims.len() * std::mem::size_of::<prim::Prim>()
+            + self.set.edges.len() * std::mem::size_of::<prim::Edge>();
+        let side = self.bounds.len() * (std::mem::size_of::<Aabb>() + 8)
+            + self.verts.len() * std::mem::size_of::<DVec3>();
+        TracerStats {
+            polygons: self.len(),
+            nodes: self.bvh.as_ref().map_or(0, |b| b.tree.nodes.len()),
+            bytes: prims + side + self.bvh.as_ref().map_or(0, |b| b.bytes()),
         }
-        let t = -p.frame.height(origin) / denom;
-        if !(t > t_min && t < t_max) {
-            return None;
-        }
-        let x = origin + dir * t;
-        p.outline.contains(p.frame.to_local(x), 0.0).then_some(t)
+    }
+
+    /// World vertices of polygon `id`.
+    fn vertices(&self, id: usize) -> &[DVec3] {
+        let (s, e) = self.vert_ranges[id];
+        &self.verts[s as usize..e as usize]
     }
 
     /// The closest polygon hit by `origin + t·dir` with `t` in (ε, t_max),
-    /// skipping the polygons in `ignore`.
+    /// skipping the polygons in `ignore`. Ties in `t` go to the lower id.
     pub fn closest_hit(
         &self,
         origin: DVec3,
@@ -102,55 +171,139 @@ impl Tracer {
         t_max: f64,
         ignore: &[PolygonId],
     ) -> Option<Hit> {
-        let t_min = 1e-9 * self.size / dir.length().max(f64::MIN_POSITIVE);
-        let mut best: Option<Hit> = None;
-        for i in 0..self.polygons.len() {
-            if ignore.contains(&i) {
-                continue;
+        let bvh = self.bvh.as_ref()?;
+        let t_min = REL_EPS * self.size / dir.length().max(f64::MIN_POSITIVE);
+        let r = bvh.ray(origin, dir, t_min, t_max)?;
+        let mut best: Option<(f64, u32)> = None;
+        let mut hit = obvhs::ray::RayHit::none();
+        bvh.tree.ray_traverse(r.ray, &mut hit, |_, k| {
+            let id = self.set.prims[k].id;
+            if id == DUMMY || ignore.contains(&(id as usize)) {
+                return f32::INFINITY;
             }
-            let limit = best.map_or(t_max, |h| h.t);
-            if let Some(t) = self.intersect(i, origin, dir, t_min, limit) {
-                best = Some(Hit {
-                    polygon: i,
-                    t,
-                    point: origin + dir * t,
-                });
+            match self.set.intersect(k, origin, dir, t_min, t_max) {
+                Some(t) if best.is_none_or(|b| (t, id) < b) => {
+                    best = Some((t, id));
+                    r.to_f32(t)
+                }
+                _ => f32::INFINITY,
             }
-        }
-        best
+        });
+        best.map(|(t, id)| Hit {
+            polygon: id as usize,
+            t,
+            point: origin + dir * t,
+        })
+    }
+
+    /// Closest hits of many rays `(origin, dir)` in parallel, in input order
+    /// (identical to calling [`Tracer::closest_hit`] on each).
+    pub fn closest_hits(
+        &self,
+        rays: &[(DVec3, DVec3)],
+        t_max: f64,
+        ignore: &[PolygonId],
+    ) -> Vec<Option<Hit>> {
+        rays.par_iter()
+            .with_min_len(64)
+            .map(|&(o, d)| self.closest_hit(o, d, t_max, ignore))
+            .collect()
     }
 
     /// True when some polygon not in `ignore` blocks the open segment a → b
     /// (its two ends excluded by a relative epsilon).
     pub fn occluded(&self, a: DVec3, b: DVec3, ignore: &[PolygonId]) -> bool {
+        let Some(bvh) = self.bvh.as_ref() else {
+            return false;
+        };
         let d = b - a;
-        let eps = 1e-9 * self.size / d.length().max(f64::MIN_POSITIVE);
-        (0..self.polygons.len())
-            .any(|i| !ignore.contains(&i) && self.intersect(i, a, d, eps, 1.0 - eps).is_some())
+        let eps = REL_EPS * self.size / d.length().max(f64::MIN_POSITIVE);
+        let Some(r) = bvh.ray(a, d, eps, 1.0 - eps) else {
+            return false;
+        };
+        !bvh.tree.ray_traverse_miss(r.ray, |_, k| {
+            let id = self.set.prims[k].id;
+            if id == DUMMY || ignore.contains(&(id as usize)) {
+                return f32::INFINITY;
+            }
+            match self.set.intersect(k, a, d, eps, 1.0 - eps) {
+                Some(_) => 0.0,
+                None => f32::INFINITY,
+            }
+        })
+    }
+
+    /// [`Tracer::occluded`] for many segments `(a, b)` in parallel, in input
+    /// order.
+    pub fn occluded_many(&self, segments: &[(DVec3, DVec3)], ignore: &[PolygonId]) -> Vec<bool> {
+        segments
+            .par_iter()
+            .with_min_len(64)
+            .map(|&(a, b)| self.occluded(a, b, ignore))
+            .collect()
     }
 
     /// Polygons (not in `ignore`) that may block some segment from a point of
     /// convex polygon `a` to a point of convex polygon `b`: a conservative
-    /// superset of the true occluders. An empty answer means the two are
-    /// fully visible to each other.
+    /// superset of the true occluders, sorted by id. An empty answer means
+    /// the two are fully visible to each other.
+    ///
+    /// The shaft is the bounding box of both polygons cut by planes of their
+    /// convex hull (Haines–Wallace); see the `shaft` module.
     pub fn shaft_candidates(
         &self,
         a: &[DVec3],
         b: &[DVec3],
         ignore: &[PolygonId],
     ) -> Vec<PolygonId> {
-        let bx = Aabb::of_points(a.iter().chain(b.iter()).copied());
-        let eps = 1e-9 * self.size;
-        (0..self.polygons.len())
-            .filter(|&i| !ignore.contains(&i) && self.polygons[i].bounds.overlaps(&bx, eps))
-            .collect()
+        let Some(bvh) = self.bvh.as_ref() else {
+            return Vec::new();
+        };
+        let eps = REL_EPS * self.size;
+        let shaft = Shaft::new(a, b, eps);
+        let bx = shaft.bounds;
+        let mut out = Vec::new();
+        bvh.boxes(
+            |min, max| Aabb { min, max }.overlaps(&bx, eps) && shaft.box_may_meet(min, max),
+            |k| {
+                let id = self.set.prims[k].id;
+                if id != DUMMY {
+                    let id = id as usize;
+                    if !ignore.contains(&id)
+                        && self.bounds[id].overlaps(&bx, eps)
+                        && shaft.polygon_may_meet(self.vertices(id))
+                    {
+                        out.push(id);
+                    }
+                }
+                true
+            },
+        );
+        out.sort_unstable();
+        out.dedup();
+        out
     }
 
-    /// Polygons whose bounding boxes overlap `bounds`.
+    /// Polygons whose bounding boxes overlap `bounds` (relative tolerance),
+    /// sorted by id.
     pub fn query_aabb(&self, bounds: &Aabb) -> Vec<PolygonId> {
-        let eps = 1e-9 * self.size;
-        (0..self.polygons.len())
-            .filter(|&i| self.polygons[i].bounds.overlaps(bounds, eps))
-            .collect()
+        let Some(bvh) = self.bvh.as_ref() else {
+            return Vec::new();
+        };
+        let eps = REL_EPS * self.size;
+        let mut out = Vec::new();
+        bvh.boxes(
+            |min, max| Aabb { min, max }.overlaps(bounds, eps),
+            |k| {
+                let id = self.set.prims[k].id;
+                if id != DUMMY && self.bounds[id as usize].overlaps(bounds, eps) {
+                    out.push(id as usize);
+                }
+                true
+            },
+        );
+        out.sort_unstable();
+        out.dedup();
+        out
     }
 }

@@ -1,1 +1,302 @@
-//! Integration tests: trace.
+//! Integration tests: trace. The BVH tracer against an independent
+//! brute-force reference written from the scene's own frames and outlines,
+//! plus analytic cases (closed room, shafts, grazing rays, empty scene).
+
+use penumbra::geom::{Aabb, DVec3};
+use penumbra::scene::{Material, Scene, Spectrum};
+use penumbra::trace::Tracer;
+use proptest::prelude::*;
+
+fn grey() -> Material {
+    Material::diffuse(Spectrum::splat(0.5))
+}
+
+fn v(x: f64, y: f64, z: f64) -> DVec3 {
+    DVec3::new(x, y, z)
+}
+
+/// Brute-force closest hit from the polygons' frames and 2D outlines.
+fn brute_closest(
+    s: &Scene,
+    o: DVec3,
+    d: DVec3,
+    t_max: f64,
+    ignore: &[usize],
+) -> Option<(f64, usize)> {
+    let t_min = 1e-9 * s.size() / d.length().max(f64::MIN_POSITIVE);
+    let mut best: Option<(f64, usize)> = None;
+    for (i, p) in s.polygons.iter().enumerate() {
+        if ignore.contains(&i) {
+            continue;
+        }
+        let denom = d.dot(p.frame.n);
+        if denom == 0.0 {
+            continue;
+        }
+        let t = -p.frame.height(o) / denom;
+        let limit = best.map_or(t_max, |b| b.0);
+        if t > t_min && t < limit && p.outline.contains(p.frame.to_local(o + d * t), 0.0) {
+            best = Some((t, i));
+        }
+    }
+    best
+}
+
+fn brute_occluded(s: &Scene, a: DVec3, b: DVec3, ignore: &[usize]) -> bool {
+    let d = b - a;
+    let eps = 1e-9 * s.size() / d.length().max(f64::MIN_POSITIVE);
+    s.polygons.iter().enumerate().any(|(i, p)| {
+        if ignore.contains(&i) {
+            return false;
+        }
+        let denom = d.dot(p.frame.n);
+        if denom == 0.0 {
+            return false;
+        }
+        let t = -p.frame.height(a) / denom;
+        t > eps && t < 1.0 - eps && p.outline.contains(p.frame.to_local(a + d * t), 0.0)
+    })
+}
+
+fn random_scene(seeds: &[(DVec3, DVec3, DVec3, bool)]) -> Scene {
+    let mut s = Scene::new();
+    s.add_room(v(0.0, 0.0, 0.0), v(10.0, 10.0, 10.0), grey())
+        .unwrap();
+    for &(o, a, b, tri) in seeds {
+        if a.cross(b).length() < 1e-3 {
+            continue;
+        }
+        let _ = if tri {
+            s.add_polygon(&[o, o + a, o + b], grey()).map(|_| ())
+        } else {
+            s.add_quad(o, a, b, grey()).map(|_| ())
+        };
+    }
+    s
+}
+
+fn vec_in(lo: f64, hi: f64) -> impl Strategy<Value = DVec3> {
+    (lo..hi, lo..hi, lo..hi).prop_map(|(x, y, z)| v(x, y, z))
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn tracer_matches_brute_force(
+        polys in prop::collection::vec((vec_in(0.5, 9.5), vec_in(-2.0, 2.0), vec_in(-2.0, 2.0), any::<bool>()), 0..60),
+        rays in prop::collection::vec((vec_in(-1.0, 11.0), vec_in(-1.0, 11.0)), 1..40),
+    ) {
+        let s = random_scene(&polys);
+        let tr = Tracer::new(&s);
+        for &(o, e) in &rays {
+            let d = e - o;
+            let got = tr.closest_hit(o, d, f64::INFINITY, &[]).map(|h| (h.t, h.polygon));
+            let want = brute_closest(&s, o, d, f64::INFINITY, &[]);
+            prop_assert_eq!(got, want);
+            prop_assert_eq!(tr.occluded(o, e, &[]), brute_occluded(&s, o, e, &[]));
+            let ignore = [0usize, 1, 2];
+            prop_assert_eq!(tr.occluded(o, e, &ignore), brute_occluded(&s, o, e, &ignore));
+        }
+        // Batch answers equal one-by-one answers, in order.
+        let one: Vec<bool> = rays.iter().map(|&(a, b)| tr.occluded(a, b, &[])).collect();
+        prop_assert_eq!(tr.occluded_many(&rays, &[]), one);
+        let one: Vec<_> = rays.iter().map(|&(o, d)| tr.closest_hit(o, d, 1.0, &[])).collect();
+        prop_assert_eq!(tr.closest_hits(&rays, 1.0, &[]), one);
+    }
+}
+
+#[test]
+fn closed_room_walls_are_hit_at_the_right_distance() {
+    let mut s = Scene::new();
+    let ids = s
+        .add_room(v(0.0, 0.0, 0.0), v(4.0, 3.0, 5.0), grey())
+        .unwrap();
+    let tr = Tracer::new(&s);
+    let c = v(1.0, 1.0, 1.0);
+    // floor, ceiling, −x, +x, −z, +z
+    let cases = [
+        (-DVec3::Y, ids[0], 1.0),
+        (DVec3::Y, ids[1], 2.0),
+        (-DVec3::X, ids[2], 1.0),
+        (DVec3::X, ids[3], 3.0),
+        (-DVec3::Z, ids[4], 1.0),
+        (DVec3::Z, ids[5], 4.0),
+    ];
+    for (d, id, t) in cases {
+        let h = tr.closest_hit(c, d, f64::INFINITY, &[]).unwrap();
+        assert_eq!(h.polygon, id, "direction {d}");
+        assert!((h.t - t).abs() < 1e-12, "direction {d}: t = {}", h.t);
+        assert!(tr.closest_hit(c, d, t * 0.99, &[]).is_none());
+    }
+    // Nothing inside blocks the room's interior.
+    assert!(!tr.occluded(v(0.5, 0.5, 0.5), v(3.5, 2.5, 4.5), &[]));
+    // Leaving the room is blocked by a wall, from either side.
+    assert!(tr.occluded(c, v(9.0, 1.0, 1.0), &[]));
+    assert!(tr.occluded(v(9.0, 1.0, 1.0), c, &[]));
+    assert!(!tr.occluded(c, v(9.0, 1.0, 1.0), &[ids[3]]));
+}
+
+#[test]
+fn box_in_room_blocks_floor_to_ceiling() {
+    let mut s = Scene::new();
+    let room = s
+        .add_room(v(0.0, 0.0, 0.0), v(10.0, 4.0, 10.0), grey())
+        .unwrap();
+    let bx = s
+        .add_box(v(4.0, 1.0, 4.0), v(6.0, 2.0, 6.0), grey())
+        .unwrap();
+    let tr = Tracer::new(&s);
+    let ignore = [room[0], room[1]];
+    assert!(tr.occluded(v(5.0, 0.0, 5.0), v(5.0, 4.0, 5.0), &ignore));
+    assert!(!tr.occluded(v(1.0, 0.0, 1.0), v(1.0, 4.0, 1.0), &ignore));
+    let h = tr
+        .closest_hit(v(5.0, 0.0, 5.0), DVec3::Y, f64::INFINITY, &[room[0]])
+        .unwrap();
+    assert_eq!(h.polygon, bx[2]); // bottom face, met from outside its back
+    assert!((h.t - 1.0).abs() < 1e-12);
+
+    // Shaft floor → ceiling: the box is a candidate; the walls touch the
+    // shaft only at its boundary and are kept or not, but nothing else is.
+    let floor = &s.polygons[room[0]].vertices;
+    let ceiling = &s.polygons[room[1]].vertices;
+    let cand = tr.shaft_candidates(floor, ceiling, &ignore);
+    for &f in &bx {
+        assert!(cand.contains(&f), "box face {f} missing from {cand:?}");
+    }
+}
+
+#[test]
+fn shaft_uses_hull_planes_not_just_the_box() {
+    let mut s = Scene::new();
+    let a = s
+        .add_quad(v(0.0, 0.0, 0.0), v(0.0, 0.0, 1.0), v(1.0, 0.0, 0.0), grey())
+        .unwrap();
+    let b = s
+        .add_quad(v(2.0, 2.0, 2.0), v(1.0, 0.0, 0.0), v(0.0, 0.0, 1.0), grey())
+        .unwrap();
+    // In the bounding box, outside the hull (cross-section at y = 1 is
+    // [1, 2]²).
+    let aside = s
+        .add_quad(v(0.0, 1.0, 2.5), v(0.0, 0.0, 0.5), v(0.5, 0.0, 0.0), grey())
+        .unwrap();
+    // On the segment between the centres.
+    let middle = s
+        .add_quad(v(1.4, 1.0, 1.4), v(0.0, 0.0, 0.2), v(0.2, 0.0, 0.0), grey())
+        .unwrap();
+    // Below a's plane (the side away from b).
+    let behind = s
+        .add_quad(
+            v(0.0, -0.5, 0.0),
+            v(0.0, 0.0, 3.0),
+            v(3.0, 0.0, 0.0),
+            grey(),
+        )
+        .unwrap();
+    let tr = Tracer::new(&s);
+    let (pa, pb) = (&s.polygons[a].vertices, &s.polygons[b].vertices);
+    let cand = tr.shaft_candidates(pa, pb, &[a, b]);
+    assert_eq!(cand, vec![middle]);
+    assert!(!cand.contains(&aside) && !cand.contains(&behind));
+    // The box-only query would have kept the one aside.
+    let bx = Aabb::of_points(pa.iter().chain(pb.iter()).copied());
+    assert!(tr.query_aabb(&bx).contains(&aside));
+    // Coplanar polygons: the shaft is flat and still finds a blocker in it.
+    let mut s = Scene::new();
+    let f = s
+        .add_quad(v(0.0, 0.0, 0.0), v(0.0, 0.0, 1.0), v(1.0, 0.0, 0.0), grey())
+        .unwrap();
+    let g = s
+        .add_quad(v(3.0, 0.0, 0.0), v(0.0, 0.0, 1.0), v(1.0, 0.0, 0.0), grey())
+        .unwrap();
+    let wall = s
+        .add_quad(
+            v(2.0, -1.0, -1.0),
+            v(0.0, 2.0, 0.0),
+            v(0.0, 0.0, 3.0),
+            grey(),
+        )
+        .unwrap();
+    let tr = Tracer::new(&s);
+    let cand = tr.shaft_candidates(&s.polygons[f].vertices, &s.polygons[g].vertices, &[f, g]);
+    assert_eq!(cand, vec![wall]);
+}
+
+#[test]
+fn grazing_rays_do_not_panic_and_miss_the_plane() {
+    let mut s = Scene::new();
+    let room = s
+        .add_room(v(0.0, 0.0, 0.0), v(4.0, 3.0, 5.0), grey())
+        .unwrap();
+    let tr = Tracer::new(&s);
+    // A ray lying in the floor plane, inside the room: the floor is never
+    // hit (parallel), the +x wall is.
+    let h = tr
+        .closest_hit(v(1.0, 0.0, 2.0), DVec3::X, f64::INFINITY, &[])
+        .unwrap();
+    assert_eq!(h.polygon, room[3]);
+    assert!((h.t - 3.0).abs() < 1e-12);
+    // Along an edge, through a vertex, outside the scene, degenerate,
+    // non-finite: any answer, no panic.
+    let corner = v(4.0, 3.0, 5.0);
+    let _ = tr.closest_hit(v(0.0, 0.0, 0.0), corner, f64::INFINITY, &[]);
+    let _ = tr.closest_hit(v(0.0, 0.0, 0.0), DVec3::X, f64::INFINITY, &[]);
+    let _ = tr.occluded(v(0.0, 0.0, 0.0), v(4.0, 0.0, 0.0), &[]);
+    let _ = tr.occluded(v(0.0, 0.0, 0.0), corner, &[]);
+    assert!(!tr.occluded(v(1.0, 1.0, 1.0), v(1.0, 1.0, 1.0), &[]));
+    assert!(
+        tr.closest_hit(v(1.0, 1.0, 1.0), DVec3::ZERO, 1.0, &[])
+            .is_none()
+    );
+    assert!(!tr.occluded(v(f64::NAN, 0.0, 0.0), corner, &[]));
+    assert!(
+        tr.closest_hit(v(1.0, 1.0, 1.0), v(f64::INFINITY, 0.0, 0.0), 1.0, &[])
+            .is_none()
+    );
+    assert!(
+        tr.closest_hit(v(1e9, 1.0, 1.0), DVec3::X, f64::INFINITY, &[])
+            .is_none()
+    );
+    let h = tr
+        .closest_hit(v(-1e6, 1.0, 1.0), DVec3::X, f64::INFINITY, &[])
+        .unwrap();
+    assert_eq!(h.polygon, room[2]);
+    let _ = tr.shaft_candidates(&[corner], &[corner], &[]);
+    let _ = tr.shaft_candidates(&[], &[], &[]);
+    let _ = tr.shaft_candidates(&[v(f64::NAN, 0.0, 0.0)], &[corner], &[]);
+}
+
+#[test]
+fn empty_and_tiny_scenes() {
+    let tr = Tracer::new(&Scene::new());
+    assert!(tr.is_empty() && tr.len() == 0);
+    assert!(
+        tr.closest_hit(DVec3::ZERO, DVec3::X, f64::INFINITY, &[])
+            .is_none()
+    );
+    assert!(!tr.occluded(DVec3::ZERO, DVec3::X, &[]));
+    assert!(tr.occluded_many(&[(DVec3::ZERO, DVec3::X)], &[]) == vec![false]);
+    let mut s = Scene::new();
+    let q = s
+        .add_quad(
+            v(0.0, 0.0, 0.0),
+            v(1e-3, 0.0, 0.0),
+            v(0.0, 1e-3, 0.0),
+            grey(),
+        )
+        .unwrap();
+    let tr = Tracer::new(&s);
+    assert_eq!(tr.len(), 1);
+    let h = tr
+        .closest_hit(v(5e-4, 5e-4, 1.0), -DVec3::Z, f64::INFINITY, &[])
+        .unwrap();
+    assert_eq!(h.polygon, q);
+    assert!((h.t - 1.0).abs() < 1e-12);
+    assert!(tr.stats().nodes >= 1);
+}
+
+#[test]
+fn tracer_is_shareable() {
+    fn assert_sync<T: Send + Sync>() {}
+    assert_sync::<Tracer>();
+}

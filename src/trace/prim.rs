@@ -1,0 +1,115 @@
+//! The exact f64 ray–polygon test shared by the BVH traversal and the
+//! brute-force reference, so both answer bit-identically for the same
+//! candidate set.
+
+use crate::geom::DVec3;
+
+/// One convex polygon prepared for ray tests: its plane and inward edge
+/// planes (in-plane normals), all in world space.
+#[derive(Clone, Debug)]
+pub(crate) struct Prim {
+    /// Front normal (unit).
+    pub n: DVec3,
+    /// A point of the plane (the polygon frame's origin).
+    pub origin: DVec3,
+    /// First edge plane in [`PrimSet::edges`].
+    pub first_edge: u32,
+    /// Number of edges.
+    pub edge_count: u32,
+    /// The polygon's id, or [`DUMMY`] for the padding boxes of the build.
+    pub id: u32,
+}
+
+/// Id of a padding primitive that is never reported.
+pub(crate) const DUMMY: u32 = u32::MAX;
+
+/// An inward edge plane: `m · x ≥ c` inside, `m` unit and in the polygon's
+/// plane.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Edge {
+    pub m: DVec3,
+    pub c: f64,
+}
+
+/// Prepared polygons plus their edge planes.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct PrimSet {
+    pub prims: Vec<Prim>,
+    pub edges: Vec<Edge>,
+    /// Absolute edge tolerance: a hit this close outside an edge still
+    /// counts, so shared edges of adjacent polygons do not leak rays.
+    pub edge_tol: f64,
+}
+
+impl PrimSet {
+    /// Appends one polygon; `vertices` counter-clockwise about `n`.
+    pub fn push(&mut self, id: u32, vertices: &[DVec3], n: DVec3, origin: DVec3) {
+        let first_edge = self.edges.len() as u32;
+        let k = vertices.len();
+        for i in 0..k {
+            let a = vertices[i];
+            let b = vertices[(i + 1) % k];
+            let m = n.cross(b - a);
+            let len = m.length();
+            if len == 0.0 || !len.is_finite() {
+                continue;
+            }
+            let m = m / len;
+            self.edges.push(Edge { m, c: m.dot(a) });
+        }
+        let edge_count = self.edges.len() as u32 - first_edge;
+        self.prims.push(Prim {
+            n,
+            origin,
+            first_edge,
+            edge_count: if k < 3 { 0 } else { edge_count },
+            id,
+        });
+    }
+
+    /// A padding primitive that never reports a hit.
+    pub fn push_dummy(&mut self) {
+        self.prims.push(Prim {
+            n: DVec3::Z,
+            origin: DVec3::ZERO,
+            first_edge: 0,
+            edge_count: 0,
+            id: DUMMY,
+        });
+    }
+
+    /// Two-sided intersection parameter of `origin + t·dir` with primitive
+    /// `k`, for `t` in the open interval (t_min, t_max).
+    #[inline]
+    pub fn intersect(
+        &self,
+        k: usize,
+        origin: DVec3,
+        dir: DVec3,
+        t_min: f64,
+        t_max: f64,
+    ) -> Option<f64> {
+        let p = &self.prims[k];
+        if p.edge_count == 0 {
+            return None;
+        }
+        let denom = dir.dot(p.n);
+        if denom == 0.0 {
+            return None;
+        }
+        // Same formula as `Frame::height`, so t does not depend on layout.
+        let t = -(origin - p.origin).dot(p.n) / denom;
+        if !(t > t_min && t < t_max) {
+            return None;
+        }
+        let x = origin + dir * t;
+        let s = p.first_edge as usize;
+        let e = s + p.edge_count as usize;
+        for edge in &self.edges[s..e] {
+            if edge.m.dot(x) - edge.c < -self.edge_tol {
+                return None;
+            }
+        }
+        Some(t)
+    }
+}

@@ -1,0 +1,220 @@
+//! The BVH against a brute-force reference over the same exact polygon test.
+
+use proptest::prelude::*;
+
+use super::*;
+use crate::scene::{Material, Spectrum};
+
+/// Brute-force versions of every query (the seed implementation), over the
+/// same prepared polygons.
+mod oracle {
+    use super::*;
+
+    pub fn closest_hit(
+        tr: &Tracer,
+        origin: DVec3,
+        dir: DVec3,
+        t_max: f64,
+        ignore: &[PolygonId],
+    ) -> Option<(f64, usize)> {
+        let t_min = REL_EPS * tr.size / dir.length().max(f64::MIN_POSITIVE);
+        let mut best: Option<(f64, u32)> = None;
+        for k in 0..tr.set.prims.len() {
+            let id = tr.set.prims[k].id;
+            if id == DUMMY || ignore.contains(&(id as usize)) {
+                continue;
+            }
+            if let Some(t) = tr.set.intersect(k, origin, dir, t_min, t_max) {
+                if best.is_none_or(|b| (t, id) < b) {
+                    best = Some((t, id));
+                }
+            }
+        }
+        best.map(|(t, id)| (t, id as usize))
+    }
+
+    /// Every polygon the open segment a → b meets.
+    pub fn blockers(tr: &Tracer, a: DVec3, b: DVec3, ignore: &[PolygonId]) -> Vec<usize> {
+        let d = b - a;
+        let eps = REL_EPS * tr.size / d.length().max(f64::MIN_POSITIVE);
+        let mut out: Vec<usize> = (0..tr.set.prims.len())
+            .filter(|&k| {
+                let id = tr.set.prims[k].id;
+                id != DUMMY
+                    && !ignore.contains(&(id as usize))
+                    && tr.set.intersect(k, a, d, eps, 1.0 - eps).is_some()
+            })
+            .map(|k| tr.set.prims[k].id as usize)
+            .collect();
+        out.sort_unstable();
+        out
+    }
+
+    pub fn query_aabb(tr: &Tracer, bounds: &Aabb) -> Vec<usize> {
+        let eps = REL_EPS * tr.size;
+        (0..tr.len())
+            .filter(|&i| tr.bounds[i].overlaps(bounds, eps))
+            .collect()
+    }
+}
+
+fn grey() -> Material {
+    Material::diffuse(Spectrum::splat(0.5))
+}
+
+fn v(x: f64, y: f64, z: f64) -> DVec3 {
+    DVec3::new(x, y, z)
+}
+
+/// A scene of random triangles and parallelograms inside a closed room.
+fn random_scene(seed: u64, count: usize, room: bool) -> Scene {
+    let mut rng = Lcg(seed);
+    let mut s = Scene::new();
+    if room {
+        s.add_room(v(-1.0, -1.0, -1.0), v(11.0, 11.0, 11.0), grey())
+            .unwrap();
+    }
+    for _ in 0..count {
+        let o = v(rng.f(0.0, 10.0), rng.f(0.0, 10.0), rng.f(0.0, 10.0));
+        let a = v(rng.f(-2.0, 2.0), rng.f(-2.0, 2.0), rng.f(-2.0, 2.0));
+        let b = v(rng.f(-2.0, 2.0), rng.f(-2.0, 2.0), rng.f(-2.0, 2.0));
+        if a.cross(b).length() < 1e-3 {
+            continue;
+        }
+        if rng.f(0.0, 1.0) < 0.5 {
+            let _ = s.add_polygon(&[o, o + a, o + b], grey());
+        } else {
+            let _ = s.add_quad(o, a, b, grey());
+        }
+    }
+    s
+}
+
+/// A small deterministic generator (tests need no rand crate).
+struct Lcg(u64);
+
+impl Lcg {
+    fn f(&mut self, lo: f64, hi: f64) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        lo + (hi - lo) * ((self.0 >> 11) as f64 / (1u64 << 53) as f64)
+    }
+}
+
+/// A random point of a convex polygon (barycentric over a fan).
+fn point_in(p: &[DVec3], rng: &mut Lcg) -> DVec3 {
+    let mut w: Vec<f64> = p.iter().map(|_| rng.f(0.0, 1.0).powi(3)).collect();
+    let s: f64 = w.iter().sum::<f64>().max(1e-300);
+    w.iter_mut().for_each(|x| *x /= s);
+    p.iter().zip(&w).map(|(q, w)| *q * *w).sum()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    #[test]
+    fn bvh_equals_brute_force(seed in any::<u64>(), count in 0usize..120, room in any::<bool>()) {
+        let scene = random_scene(seed, count, room);
+        let tr = Tracer::new(&scene);
+        let mut rng = Lcg(seed ^ 0x9e37);
+        for _ in 0..60 {
+            let o = v(rng.f(-2.0, 12.0), rng.f(-2.0, 12.0), rng.f(-2.0, 12.0));
+            let e = v(rng.f(-2.0, 12.0), rng.f(-2.0, 12.0), rng.f(-2.0, 12.0));
+            let ignore: Vec<usize> = if tr.len() > 0 && rng.f(0.0, 1.0) < 0.3 {
+                vec![(rng.f(0.0, tr.len() as f64) as usize).min(tr.len() - 1)]
+            } else {
+                vec![]
+            };
+            let d = e - o;
+            let t_max = if rng.f(0.0, 1.0) < 0.5 { f64::INFINITY } else { 1.0 };
+            let got = tr.closest_hit(o, d, t_max, &ignore).map(|h| (h.t, h.polygon));
+            prop_assert_eq!(got, oracle::closest_hit(&tr, o, d, t_max, &ignore));
+            let blocked = !oracle::blockers(&tr, o, e, &ignore).is_empty();
+            prop_assert_eq!(tr.occluded(o, e, &ignore), blocked);
+            let q = Aabb::of_points([o, o + (e - o) * 0.2]);
+            prop_assert_eq!(tr.query_aabb(&q), oracle::query_aabb(&tr, &q));
+        }
+    }
+
+    #[test]
+    fn shaft_is_conservative(seed in any::<u64>(), count in 1usize..120, room in any::<bool>()) {
+        let scene = random_scene(seed, count, room);
+        let tr = Tracer::new(&scene);
+        let mut rng = Lcg(seed ^ 0x51);
+        let n = scene.polygons.len();
+        for _ in 0..8 {
+            let i = (rng.f(0.0, n as f64) as usize).min(n - 1);
+            let j = (rng.f(0.0, n as f64) as usize).min(n - 1);
+            if i == j {
+                continue;
+            }
+            let (a, b) = (&scene.polygons[i].vertices, &scene.polygons[j].vertices);
+            let ignore = [i, j];
+            let cand = tr.shaft_candidates(a, b, &ignore);
+            // Never more than the plain bounding-box shaft.
+            let bx = Aabb::of_points(a.iter().chain(b.iter()).copied());
+            let boxed = oracle::query_aabb(&tr, &bx);
+            prop_assert!(cand.iter().all(|c| boxed.contains(c) && !ignore.contains(c)));
+            for _ in 0..40 {
+                let p = point_in(a, &mut rng);
+                let q = point_in(b, &mut rng);
+                for hit in oracle::blockers(&tr, p, q, &ignore) {
+                    prop_assert!(cand.contains(&hit), "missed occluder {} between {} and {}", hit, i, j);
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn empty_scene_answers_nothing() {
+    let tr = Tracer::new(&Scene::new());
+    assert!(tr.is_empty());
+    assert_eq!(
+        tr.closest_hit(DVec3::ZERO, DVec3::X, f64::INFINITY, &[]),
+        None
+    );
+    assert!(!tr.occluded(DVec3::ZERO, DVec3::X, &[]));
+    assert!(
+        tr.shaft_candidates(&[DVec3::ZERO], &[DVec3::X], &[])
+            .is_empty()
+    );
+    assert!(
+        tr.query_aabb(&Aabb::of_points([DVec3::ZERO, DVec3::ONE]))
+            .is_empty()
+    );
+    assert_eq!(tr.stats().nodes, 0);
+}
+
+#[test]
+fn prim_test_matches_frame_and_outline() {
+    // The prepared edge planes agree with the polygon's own 2D outline test
+    // away from the boundary.
+    let scene = random_scene(7, 60, true);
+    let tr = Tracer::new(&scene);
+    let mut rng = Lcg(99);
+    for k in 0..tr.set.prims.len() {
+        let id = tr.set.prims[k].id;
+        if id == DUMMY {
+            continue;
+        }
+        let p = &scene.polygons[id as usize];
+        for _ in 0..20 {
+            let o = v(rng.f(-1.0, 11.0), rng.f(-1.0, 11.0), rng.f(-1.0, 11.0));
+            let d = v(rng.f(-1.0, 1.0), rng.f(-1.0, 1.0), rng.f(-1.0, 1.0));
+            let denom = d.dot(p.frame.n);
+            let t = -p.frame.height(o) / denom;
+            let x = p.frame.to_local(o + d * t);
+            let inside = p.outline.contains(x, 1e-9);
+            let outside = !p.outline.contains(x, -1e-9);
+            let got = tr.set.intersect(k, o, d, f64::NEG_INFINITY, f64::INFINITY);
+            if inside {
+                assert_eq!(got, Some(t));
+            } else if outside {
+                assert_eq!(got, None);
+            }
+        }
+    }
+}
