@@ -5,6 +5,8 @@
 //! layer every stage stands on.
 
 mod polygon;
+#[cfg(test)]
+mod proptests;
 
 pub use glam::{DVec2, DVec3};
 pub use polygon::{ConvexPolygon2, Line2, convex_decompose, orient2d};
