@@ -2,6 +2,7 @@
 //! receivers and split faces.
 
 use glam::DVec2;
+use std::collections::HashMap;
 
 /// Orientation of `c` relative to the directed line `a → b`: positive when
 /// counter-clockwise, negative when clockwise, zero when collinear. Exact
@@ -321,48 +322,62 @@ pub fn convex_decompose(points: &[DVec2]) -> Option<Vec<Vec<usize>>> {
     if orient2d(points[ring[0]], points[ring[1]], points[ring[2]]) > 0.0 {
         tris.push([ring[0], ring[1], ring[2]]);
     }
-    // Hertel–Mehlhorn: greedily merge neighbouring pieces while convex.
-    let mut pieces: Vec<Vec<usize>> = tris.iter().map(|t| t.to_vec()).collect();
-    let mut merged = true;
-    while merged {
-        merged = false;
-        'outer: for i in 0..pieces.len() {
-            for j in (i + 1)..pieces.len() {
-                if let Some(m) = merge_if_convex(&pieces[i], &pieces[j], points) {
-                    pieces[i] = m;
-                    pieces.swap_remove(j);
-                    merged = true;
-                    break 'outer;
-                }
-            }
+    // Hertel–Mehlhorn: one pass over the diagonals, removing each one whose
+    // removal keeps the merged piece convex. An edge → piece map finds the
+    // two sides of a diagonal directly; a restart-from-scratch pairwise
+    // search took minutes on a 5,000-vertex face.
+    let mut pieces: Vec<Option<Vec<usize>>> = tris.iter().map(|t| Some(t.to_vec())).collect();
+    let mut owner: HashMap<(usize, usize), usize> = HashMap::with_capacity(3 * tris.len());
+    for (k, t) in tris.iter().enumerate() {
+        for e in 0..3 {
+            owner.insert((t[e], t[(e + 1) % 3]), k);
         }
     }
-    Some(pieces)
+    let diagonals: Vec<(usize, usize)> = tris
+        .iter()
+        .flat_map(|t| (0..3).map(move |e| (t[e], t[(e + 1) % 3])))
+        .filter(|&(u, v)| u < v && owner.contains_key(&(v, u)))
+        .collect();
+    for (u, v) in diagonals {
+        let (Some(&i), Some(&j)) = (owner.get(&(u, v)), owner.get(&(v, u))) else {
+            continue;
+        };
+        if i == j {
+            continue;
+        }
+        let (Some(a), Some(b)) = (&pieces[i], &pieces[j]) else {
+            continue;
+        };
+        if let Some(m) = merge_across(a, b, u, v, points) {
+            let k = m.len();
+            for e in 0..k {
+                owner.insert((m[e], m[(e + 1) % k]), i);
+            }
+            owner.remove(&(u, v));
+            owner.remove(&(v, u));
+            pieces[i] = Some(m);
+            pieces[j] = None;
+        }
+    }
+    Some(pieces.into_iter().flatten().collect())
 }
 
-/// Merges two ccw index rings that share exactly one edge, if the result is convex.
-fn merge_if_convex(a: &[usize], b: &[usize], pts: &[DVec2]) -> Option<Vec<usize>> {
-    let na = a.len();
-    let nb = b.len();
-    for i in 0..na {
-        let (u, v) = (a[i], a[(i + 1) % na]);
-        // In b the shared edge runs v → u.
-        for j in 0..nb {
-            if b[j] == v && b[(j + 1) % nb] == u {
-                let mut ring = Vec::with_capacity(na + nb - 2);
-                // a from v around to u, then b from u (exclusive) around to v (exclusive).
-                for k in 0..na {
-                    ring.push(a[(i + 1 + k) % na]);
-                }
-                for k in 2..nb {
-                    ring.push(b[(j + k) % nb]);
-                }
-                let poly = ConvexPolygon2::new(ring.iter().map(|&k| pts[k]).collect());
-                return poly.is_convex().then_some(ring);
-            }
-        }
+/// Merges ring `a` (holding the edge u → v) with ring `b` (holding v → u)
+/// across that edge, if the result is convex.
+fn merge_across(a: &[usize], b: &[usize], u: usize, v: usize, pts: &[DVec2]) -> Option<Vec<usize>> {
+    let (na, nb) = (a.len(), b.len());
+    let i = (0..na).find(|&i| a[i] == u && a[(i + 1) % na] == v)?;
+    let j = (0..nb).find(|&j| b[j] == v && b[(j + 1) % nb] == u)?;
+    // a from v around to u, then b after u up to (not including) v.
+    let mut ring = Vec::with_capacity(na + nb - 2);
+    for k in 0..na {
+        ring.push(a[(i + 1 + k) % na]);
     }
-    None
+    for k in 2..nb {
+        ring.push(b[(j + k) % nb]);
+    }
+    let poly = ConvexPolygon2::new(ring.iter().map(|&k| pts[k]).collect());
+    poly.is_convex().then_some(ring)
 }
 
 #[cfg(test)]

@@ -214,9 +214,37 @@ struct ObjScan {
 
 /// Statements that are valid OBJ but carry nothing a radiosity scene needs.
 const IGNORED: &[&str] = &[
-    "s", "l", "p", "o", "g", "mg", "vp", "cstype", "deg", "bmat", "step", "curv", "curv2", "surf",
-    "parm", "trim", "hole", "scrv", "sp", "end", "con", "lod", "usemap", "maplib", "shadow_obj",
-    "trace_obj", "ctech", "stech", "bevel", "c_interp", "d_interp",
+    "s",
+    "l",
+    "p",
+    "o",
+    "g",
+    "mg",
+    "vp",
+    "cstype",
+    "deg",
+    "bmat",
+    "step",
+    "curv",
+    "curv2",
+    "surf",
+    "parm",
+    "trim",
+    "hole",
+    "scrv",
+    "sp",
+    "end",
+    "con",
+    "lod",
+    "usemap",
+    "maplib",
+    "shadow_obj",
+    "trace_obj",
+    "ctech",
+    "stech",
+    "bevel",
+    "c_interp",
+    "d_interp",
 ];
 
 fn syntax(path: &Path, line: usize, message: impl Into<String>) -> ObjError {
@@ -270,7 +298,10 @@ fn scan_obj(text: &str, path: &Path) -> Result<ObjScan, ObjError> {
                     return Err(syntax(
                         path,
                         line,
-                        format!("expected `v x y z` with three numbers, got `{}`", raw.trim()),
+                        format!(
+                            "expected `v x y z` with three numbers, got `{}`",
+                            raw.trim()
+                        ),
                     ));
                 }
                 let rest: Vec<&str> = words.collect();
@@ -331,16 +362,26 @@ fn scan_obj(text: &str, path: &Path) -> Result<ObjScan, ObjError> {
                         return Err(syntax(
                             path,
                             line,
-                            format!("expected a face vertex `v`, `v/vt`, `v//vn` or `v/vt/vn`, got `{tok}`"),
+                            format!(
+                                "expected a face vertex `v`, `v/vt`, `v//vn` or `v/vt/vn`, got `{tok}`"
+                            ),
                         ));
                     }
-                    let counts = [(s.vertex_lines.len(), "vertex"), (n_vt, "texture coordinate"), (n_vn, "normal")];
+                    let counts = [
+                        (s.vertex_lines.len(), "vertex"),
+                        (n_vt, "texture coordinate"),
+                        (n_vn, "normal"),
+                    ];
                     for (k, part) in parts.iter().enumerate() {
                         if part.is_empty() {
                             continue;
                         }
                         let x: isize = part.parse().map_err(|_| {
-                            syntax(path, line, format!("expected an integer index, got `{part}` in `{tok}`"))
+                            syntax(
+                                path,
+                                line,
+                                format!("expected an integer index, got `{part}` in `{tok}`"),
+                            )
                         })?;
                         let r = resolve(x, counts[k].0, counts[k].1)
                             .map_err(|m| syntax(path, line, m))?;
@@ -375,7 +416,9 @@ fn scan_obj(text: &str, path: &Path) -> Result<ObjScan, ObjError> {
             }
             k if IGNORED.contains(&k) => {}
             k => {
-                let u = s.unknown.get_or_insert((0, line, k.chars().take(40).collect()));
+                let u = s
+                    .unknown
+                    .get_or_insert((0, line, k.chars().take(40).collect()));
                 u.0 += 1;
             }
         }
@@ -402,7 +445,7 @@ impl MtlEntry {
             reflectance,
             emission,
         };
-        m.validate().map_err(|source| {
+        m.validate().map(|()| m).map_err(|source| {
             let line = match source {
                 SceneError::Reflectance { .. } => self.kd.map_or(0, |k| k.1),
                 _ => self.ke.map_or(0, |k| k.1),
@@ -504,7 +547,7 @@ fn tobj_faces(text: &str, path: &Path) -> Result<Vec<Vec<DVec3>>, ObjError> {
     // Materials are read by `parse_mtl`; tobj never sees an MTL file.
     let run = || {
         tobj::load_obj_buf(&mut text.as_bytes(), &opts, |_| {
-            Ok((Vec::new(), HashMap::new()))
+            Ok((Vec::new(), Default::default()))
         })
     };
     let (models, _) = std::panic::catch_unwind(std::panic::AssertUnwindSafe(run))
@@ -629,9 +672,7 @@ fn import(
         if (1..3).contains(&n) {
             diagnostics.push(Diagnostic {
                 location: here(f.line),
-                message: format!(
-                    "face {fi} has {n} vertices; a polygon needs at least 3: skipped"
-                ),
+                message: format!("face {fi} has {n} vertices; a polygon needs at least 3: skipped"),
             });
             continue;
         }

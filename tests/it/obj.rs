@@ -15,9 +15,7 @@ fn load(name: &str) -> Result<Scene, ObjError> {
 }
 
 fn has_diag(s: &Scene, needle: &str) -> bool {
-    s.diagnostics
-        .iter()
-        .any(|d| d.to_string().contains(needle))
+    s.diagnostics.iter().any(|d| d.to_string().contains(needle))
 }
 
 fn total_area(s: &Scene) -> f64 {
@@ -124,7 +122,10 @@ fn mtl_given_as_text_is_used_without_mtllib() {
     let mtl = "newmtl lamp\nKd 0.25\nKe 2 3 4\n";
     let s = load_obj_from_str(obj, Some(mtl), "mem").unwrap();
     assert_eq!(s.polygons[0].material.reflectance, Spectrum::splat(0.25));
-    assert_eq!(s.polygons[0].material.emission, Spectrum::new(2.0, 3.0, 4.0));
+    assert_eq!(
+        s.polygons[0].material.emission,
+        Spectrum::new(2.0, 3.0, 4.0)
+    );
     assert!(s.diagnostics.is_empty());
 }
 
@@ -205,7 +206,10 @@ fn unknown_material_warns_and_uses_default_grey() {
     let s = load("unknown_material.obj").unwrap();
     assert_eq!(s.polygons[0].material, Material::DEFAULT_GREY);
     assert!(s.polygons[1].material.is_emitter());
-    assert!(has_diag(&s, "unknown_material.obj:5: unknown material `no_such_material`"));
+    assert!(has_diag(
+        &s,
+        "unknown_material.obj:5: unknown material `no_such_material`"
+    ));
     assert_eq!(s.diagnostics.len(), 1);
 }
 
@@ -368,7 +372,13 @@ fn missing_obj_file_is_an_io_error() {
 fn face_beyond_vertex_limit_is_an_error() {
     let mut obj = String::from("v 0 0 0\nv 1 0 0\nv 0 1 0\nf");
     for k in 0..=MAX_FACE_VERTICES {
-        obj.push_str(if k % 3 == 0 { " 1" } else if k % 3 == 1 { " 2" } else { " 3" });
+        obj.push_str(if k % 3 == 0 {
+            " 1"
+        } else if k % 3 == 1 {
+            " 2"
+        } else {
+            " 3"
+        });
     }
     match load_obj_from_str(&obj, None, "long") {
         Err(ObjError::Face {
@@ -472,7 +482,10 @@ fn scene_rejects_degenerate_and_collinear() {
     let same = [DVec3::ONE; 4];
     assert_eq!(s.add_polygon(&same, g), Err(SceneError::Degenerate));
     let repeated = [DVec3::ZERO, DVec3::X, DVec3::X, DVec3::ZERO];
-    assert_eq!(s.add_polygon(&repeated, g), Err(SceneError::TooFewVertices(2)));
+    assert_eq!(
+        s.add_polygon(&repeated, g),
+        Err(SceneError::TooFewVertices(2))
+    );
     assert_eq!(
         s.add_polygon(&[DVec3::ZERO, DVec3::X], g),
         Err(SceneError::TooFewVertices(2))
@@ -483,22 +496,12 @@ fn scene_rejects_degenerate_and_collinear() {
 #[test]
 fn scene_splits_non_planar_into_triangles_with_note() {
     let mut s = Scene::new();
-    let quad = [
-        DVec3::ZERO,
-        DVec3::X,
-        DVec3::new(1.0, 1.0, 0.3),
-        DVec3::Y,
-    ];
+    let quad = [DVec3::ZERO, DVec3::X, DVec3::new(1.0, 1.0, 0.3), DVec3::Y];
     let ids = s.add_polygon(&quad, Material::DEFAULT_GREY).unwrap();
     assert_eq!(ids, vec![0, 1]);
     assert!(has_diag(&s, "polygon 0: non-planar"));
     // Slightly non-planar (below the tolerance) stays one polygon, projected flat.
-    let quad = [
-        DVec3::ZERO,
-        DVec3::X,
-        DVec3::new(1.0, 1.0, 1e-9),
-        DVec3::Y,
-    ];
+    let quad = [DVec3::ZERO, DVec3::X, DVec3::new(1.0, 1.0, 1e-9), DVec3::Y];
     let ids = s.add_polygon(&quad, Material::DEFAULT_GREY).unwrap();
     assert_eq!(ids, vec![2]);
     let p = &s.polygons[2];
@@ -519,7 +522,10 @@ fn scene_rejects_reflectance_at_or_above_one_and_negative() {
             "{r}: {e:?}"
         );
     }
-    assert!(s.add_polygon(&tri(), Material::diffuse(Spectrum::splat(0.999))).is_ok());
+    assert!(
+        s.add_polygon(&tri(), Material::diffuse(Spectrum::splat(0.999)))
+            .is_ok()
+    );
 }
 
 #[test]
@@ -528,14 +534,23 @@ fn scene_rejects_negative_or_non_finite_emission() {
     for e in [-1.0, f64::NAN, f64::INFINITY] {
         let m = Material::emitter(Spectrum::new(e, 1.0, 1.0));
         let err = s.add_polygon(&tri(), m).unwrap_err();
-        assert!(matches!(err, SceneError::Emission { channel: 0, .. }), "{e}: {err:?}");
+        assert!(
+            matches!(err, SceneError::Emission { channel: 0, .. }),
+            "{e}: {err:?}"
+        );
     }
     assert_eq!(s.polygon_count(), 0);
 }
 
 #[test]
 fn scene_rejects_self_intersecting() {
-    let bowtie = [DVec3::ZERO, DVec3::new(1.0, 1.0, 0.0), DVec3::X, DVec3::Y];
+    // Unequal lobes: a symmetric bowtie has zero signed area and is degenerate.
+    let bowtie = [
+        DVec3::ZERO,
+        DVec3::new(3.0, 2.0, 0.0),
+        DVec3::new(3.0, 0.0, 0.0),
+        DVec3::Y,
+    ];
     assert_eq!(
         Scene::new().add_polygon(&bowtie, Material::DEFAULT_GREY),
         Err(SceneError::SelfIntersecting)
