@@ -18,7 +18,7 @@ fn convex_polygon() -> impl Strategy<Value = ConvexPolygon2> {
     )
         .prop_map(|(steps, a, b, cx, cy, rot)| {
             let total: f64 = steps.iter().sum();
-            let mut angle = 0.0;
+            let mut angle: f64 = 0.0;
             let (s, c) = rot.sin_cos();
             let pts = steps
                 .iter()
@@ -32,11 +32,12 @@ fn convex_polygon() -> impl Strategy<Value = ConvexPolygon2> {
         })
 }
 
-/// A star-shaped (hence simple) counter-clockwise polygon about the origin.
+/// A star-shaped (hence simple) counter-clockwise polygon about the origin:
+/// every angular step is below half a turn, so the origin stays inside.
 fn star_polygon() -> impl Strategy<Value = Vec<DVec2>> {
-    prop::collection::vec((0.05f64..1.0, 0.1f64..1.0), 3..40).prop_map(|v| {
+    prop::collection::vec((1.0f64..1.9, 0.1f64..1.0), 3..40).prop_map(|v| {
         let total: f64 = v.iter().map(|x| x.0).sum();
-        let mut angle = 0.0;
+        let mut angle: f64 = 0.0;
         v.iter()
             .map(|&(st, r)| {
                 let p = DVec2::new(r * angle.cos(), r * angle.sin());
