@@ -18,8 +18,7 @@ pub enum ErrorKind {
 }
 
 /// A script failure located in its source.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("{}", self.render())]
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub struct ScriptError {
     /// The kind of failure.
     pub kind: ErrorKind,
@@ -34,6 +33,14 @@ pub struct ScriptError {
     /// The source line at `line`, when known.
     pub source_line: Option<String>,
 }
+
+impl std::fmt::Display for ScriptError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.render())
+    }
+}
+
+impl std::error::Error for ScriptError {}
 
 /// Cancellation surfaces in Rhai as this termination token.
 pub(crate) const CANCELLED_TOKEN: &str = "cancelled by the user";
@@ -137,7 +144,7 @@ impl ScriptError {
             message = CANCELLED_TOKEN.to_string();
         }
         if !notes.is_empty() {
-            message.push_str(&format!(" ({})", notes.join(", ")));
+            message.push_str(&format!(" ({})", collapse(&notes).join(", ")));
         }
         ScriptError::located(kind, file, source, pos, message)
     }
@@ -163,9 +170,28 @@ fn describe(e: &EvalAltResult) -> String {
             format!("{what} exceeds the sandbox limit (see --max-string-size, --max-array-size, --max-map-size)")
         }
         other => {
-            let mut e = other.clone();
-            e.clear_position();
-            e.to_string()
+            let text = other.to_string();
+            let pos = other.position();
+            if pos.is_none() {
+                text
+            } else {
+                let suffix = format!(" ({pos})");
+                text.strip_suffix(&suffix).unwrap_or(&text).to_string()
+            }
         }
     }
+}
+
+/// Runs of equal notes (deep recursion) shown once with a count.
+fn collapse(notes: &[String]) -> Vec<String> {
+    let mut out: Vec<(String, usize)> = Vec::new();
+    for n in notes {
+        match out.last_mut() {
+            Some((last, k)) if last == n => *k += 1,
+            _ => out.push((n.clone(), 1)),
+        }
+    }
+    out.into_iter()
+        .map(|(n, k)| if k > 1 { format!("{n} ×{k}") } else { n })
+        .collect()
 }

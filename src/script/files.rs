@@ -218,7 +218,8 @@ fn csv_cell(v: &Dynamic, row: usize, col: usize) -> RhaiResult<String> {
         Ok(f.to_string())
     } else if let Ok(b) = v.as_bool() {
         Ok(b.to_string())
-    } else if let Some(s) = v.read_lock::<rhai::ImmutableString>() {
+    } else if v.is_string() {
+        let s = v.to_string();
         if s.contains([',', '"', '\n', '\r']) || s.starts_with(' ') || s.ends_with(' ') {
             Ok(format!("\"{}\"", s.replace('"', "\"\"")))
         } else {

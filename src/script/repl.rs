@@ -8,7 +8,7 @@
 //! (pipes, tests).
 
 use super::{ScriptContext, ScriptError, compile, create_engine, error::ErrorKind, scope_with_args};
-use rhai::{AST, Dynamic, Engine, ModuleResolver, Position, Scope};
+use rhai::{AST, Dynamic, Engine, Position, Scope};
 use rustyline::completion::{Completer, Pair};
 use rustyline::error::ReadlineError;
 use rustyline::validate::{ValidationContext, ValidationResult, Validator};
@@ -82,7 +82,7 @@ impl InputValidator {
             return Completeness::Incomplete;
         }
         match self.raw.compile(input) {
-            Err(e) if matches!(*e.0, rhai::ParseErrorType::UnexpectedEOF) => {
+            Err(e) if matches!(e.err_type(), rhai::ParseErrorType::UnexpectedEOF) => {
                 Completeness::Incomplete
             }
             _ => Completeness::Complete,

@@ -5,11 +5,14 @@
 
 use super::ScriptContext;
 use rhai::{
-    Engine, EvalAltResult, Module, ModuleResolver, Position, Scope, SharedModule,
+    Engine, EvalAltResult, Module, ModuleResolver, Position, Scope,
 };
 use std::collections::HashMap;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
+
+/// A loaded module, shared between imports.
+type SharedModule = Arc<Module>;
 
 /// The standard library: (module name, source), embedded at build time.
 pub const STDLIB: &[(&str, &str)] = &[
