@@ -2,8 +2,23 @@
 //! EV/VE visual events of the primary sources, per receiver polygon, in the
 //! receiver's 2D frame.
 
-use crate::geom::DVec2;
-use crate::scene::PolygonId;
+mod cleanup;
+mod contact;
+mod topology;
+mod visibility;
+mod wedge;
+
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use crate::control::{Cancelled, Control};
+use crate::geom::{Aabb, DVec2, DVec3};
+use crate::scene::{PolygonId, Scene};
+use crate::trace::Tracer;
+
+use cleanup::CleanupTolerances;
+use visibility::{Context, RawSegment};
 
 /// Order of a discontinuity: the radiosity function itself jumps (D0), or
 /// its first (D1) or second (D2) derivative does.
@@ -120,6 +135,21 @@ impl DiscontinuitySet {
         self.per_polygon.get(id).map_or(&[], Vec::as_slice)
     }
 
+    /// The world-space ends of a segment of polygon `id`, or `None` for an
+    /// unknown polygon.
+    pub fn segment_world(scene: &Scene, id: PolygonId, seg: &Segment) -> Option<(DVec3, DVec3)> {
+        let p = scene.polygons.get(id)?;
+        Some((p.frame.to_world(seg.a), p.frame.to_world(seg.b)))
+    }
+
+    /// Every segment with its receiver, in receiver order.
+    pub fn iter(&self) -> impl Iterator<Item = (PolygonId, &Segment)> {
+        self.per_polygon
+            .iter()
+            .enumerate()
+            .flat_map(|(i, v)| v.iter().map(move |s| (i, s)))
+    }
+
     /// The subset keeping only the given orders.
     pub fn filter_orders(&self, orders: &[Order]) -> DiscontinuitySet {
         DiscontinuitySet {
@@ -143,4 +173,204 @@ impl DiscontinuitySet {
             stats: self.stats.clone(),
         }
     }
+}
+
+/// What to locate.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DiscontinuityOptions {
+    /// Primary sources whose EV/VE events are located; `None` means every
+    /// emitter of the scene.
+    pub sources: Option<Vec<PolygonId>>,
+    /// Orders to locate (D0 contacts, D1 and D2 wedges).
+    pub orders: Vec<Order>,
+    /// Shortest segment kept, relative to the receiver's size (its outline's
+    /// bounding-box diagonal); ends closer than this to the receiver's
+    /// boundary are snapped onto it. In (0, 0.5).
+    pub length_tolerance: f64,
+}
+
+impl Default for DiscontinuityOptions {
+    fn default() -> Self {
+        DiscontinuityOptions {
+            sources: None,
+            orders: vec![Order::D0, Order::D1, Order::D2],
+            length_tolerance: 1e-4,
+        }
+    }
+}
+
+/// Why location failed.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum DiscontinuityError {
+    /// The user cancelled the run.
+    #[error(transparent)]
+    Cancelled(#[from] Cancelled),
+    /// A source id outside the scene.
+    #[error("source {id} does not exist: the scene has {count} polygons (ids 0..{count})")]
+    UnknownSource {
+        /// The id given.
+        id: PolygonId,
+        /// Polygons in the scene.
+        count: usize,
+    },
+    /// The tracer was built over another scene.
+    #[error("the tracer indexes {tracer} polygons but the scene has {scene}; build it from this scene")]
+    TracerMismatch {
+        /// Polygons in the tracer.
+        tracer: usize,
+        /// Polygons in the scene.
+        scene: usize,
+    },
+    /// A tolerance outside its range.
+    #[error("length_tolerance is {0}; expected a number in (0, 0.5)")]
+    Tolerance(f64),
+}
+
+/// Wedges solved between two cancellation checks.
+const CHUNK: usize = 512;
+
+/// Relative coincidence tolerance (times the scene size).
+const EPS_REL: f64 = 1e-9;
+
+/// Locates the discontinuities of `scene` (paper §3–4): D0 where polygons
+/// touch or intersect, and the D1/D2 traces of the VE and EV wedges of the
+/// primary sources on the first surfaces they reach, per receiver, cleaned
+/// up. The result does not depend on the number of threads.
+pub fn locate(
+    scene: &Scene,
+    tracer: &Tracer,
+    options: &DiscontinuityOptions,
+    control: &Control,
+) -> Result<DiscontinuitySet, DiscontinuityError> {
+    let start = Instant::now();
+    let n = scene.polygons.len();
+    if tracer.len() != n {
+        return Err(DiscontinuityError::TracerMismatch {
+            tracer: tracer.len(),
+            scene: n,
+        });
+    }
+    let lt = options.length_tolerance;
+    if !(lt > 0.0 && lt < 0.5) {
+        return Err(DiscontinuityError::Tolerance(lt));
+    }
+    let mut sources = match &options.sources {
+        Some(s) => s.clone(),
+        None => scene.emitters(),
+    };
+    if let Some(&id) = sources.iter().find(|&&id| id >= n) {
+        return Err(DiscontinuityError::UnknownSource { id, count: n });
+    }
+    sources.sort_unstable();
+    sources.dedup();
+    let mut orders = options.orders.clone();
+    orders.sort_unstable();
+    orders.dedup();
+    let want = |o: Order| orders.contains(&o);
+
+    let size = scene.size();
+    let eps = EPS_REL * size;
+    let sb = scene.bounds();
+    let pad = DVec3::splat(1e-6 * size);
+    let ctx = Context {
+        eps,
+        bounds: Aabb {
+            min: sb.min - pad,
+            max: sb.max + pad,
+        },
+        size,
+    };
+    let mut stats = DiscontinuityStats::default();
+    let mut raw: Vec<RawSegment> = Vec::new();
+
+    if want(Order::D0) {
+        control.check()?;
+        let ids: Vec<PolygonId> = (0..n).collect();
+        for chunk in ids.chunks(CHUNK) {
+            control.check()?;
+            let found: Vec<Vec<RawSegment>> = chunk
+                .par_iter()
+                .map(|&a| {
+                    let mut out = Vec::new();
+                    contact::contacts_on(scene, tracer, a, eps, &mut out);
+                    out
+                })
+                .collect();
+            raw.extend(found.into_iter().flatten());
+        }
+    }
+
+    if (want(Order::D1) || want(Order::D2)) && !sources.is_empty() {
+        let topo = topology::Topology::new(scene, eps);
+        let mut wedges = Vec::new();
+        let mut counts = wedge::WedgeCounts::default();
+        for &s in &sources {
+            wedge::wedges_of(
+                scene,
+                &topo,
+                s,
+                eps,
+                want(Order::D1),
+                want(Order::D2),
+                &mut counts,
+                &mut wedges,
+            );
+        }
+        stats.wedges_tried = counts.tried;
+        stats.wedges_valid = counts.valid;
+        let total = wedges.len() as u64;
+        for (ci, chunk) in wedges.chunks(CHUNK).enumerate() {
+            control.check()?;
+            let found: Vec<Vec<RawSegment>> = chunk
+                .par_iter()
+                .map(|w| {
+                    let mut out = Vec::new();
+                    visibility::solve_wedge(w, scene, tracer, &ctx, &mut out);
+                    out
+                })
+                .collect();
+            raw.extend(found.into_iter().flatten());
+            control.progress(
+                "discontinuities",
+                ((ci + 1) * CHUNK).min(wedges.len()) as u64,
+                Some(total),
+            );
+        }
+    }
+    stats.segments_raw = raw.len();
+    control.check()?;
+
+    // Group by receiver, keeping the deterministic generation order.
+    let mut per: Vec<Vec<Segment>> = vec![Vec::new(); n];
+    for r in raw {
+        per[r.receiver].push(r.segment);
+    }
+    let per_polygon: Vec<Vec<Segment>> = per
+        .par_iter()
+        .enumerate()
+        .map(|(i, segs)| {
+            if segs.is_empty() {
+                return Vec::new();
+            }
+            let outline = &scene.polygons[i].outline;
+            let s = outline.size();
+            cleanup::clean(
+                outline,
+                segs,
+                CleanupTolerances {
+                    collinear: (1e-8 * s).max(eps),
+                    length: lt * s,
+                },
+            )
+        })
+        .collect();
+    stats.segments = per_polygon.iter().map(Vec::len).sum();
+    stats.seconds = start.elapsed().as_secs_f64();
+    Ok(DiscontinuitySet {
+        per_polygon,
+        sources,
+        orders,
+        stats,
+    })
 }

@@ -11,6 +11,7 @@
 //! first piece keeping the first.
 
 mod builders;
+pub mod library;
 pub mod obj;
 mod spectrum;
 
