@@ -1,8 +1,12 @@
 //! Form factors: the exact unoccluded point-to-polygon form factor
 //! (Lambert's contour formula with horizon clipping), the kernel every other
-//! estimate and every shading method is built from.
+//! estimate and every shading method is built from; node-to-node form-factor
+//! estimates with sampled bounds; and the visibility estimate between two
+//! nodes (shaft culling, then stratified deterministic rays).
 
 use crate::geom::DVec3;
+use crate::scene::{PolygonId, Scene};
+use crate::trace::Tracer;
 use std::f64::consts::PI;
 
 /// Exact unoccluded form factor from a differential area at `x` with unit
@@ -77,6 +81,327 @@ fn clip_to_horizon(vertices: &[DVec3], x: DVec3, n: DVec3, out: &mut Vec<DVec3>)
             out.push(m);
         }
     }
+}
+
+/// A node-to-node form factor F_rs (from receiver r to source s) with the
+/// bounds used by the refinement oracle (paper eq. 2).
+///
+/// The bounds are *sampled*, not strict: they are the minimum and maximum of
+/// the point form factor over the sample points of the receiver (centre,
+/// corners, edge midpoints and centre–corner midpoints). Corners are pulled
+/// a hair towards the centre so that a corner lying in the source's plane
+/// (polygons sharing an edge) samples the limit value instead of 0.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FormFactorEstimate {
+    /// Receiver-averaged form factor: a degree-2 quadrature over the fan
+    /// triangles (centre, pᵢ, pᵢ₊₁) of the receiver (edge-midpoint rule).
+    pub f: f64,
+    /// Point form factor at the receiver's centroid.
+    pub f_center: f64,
+    /// Smallest sampled point form factor.
+    pub f_min: f64,
+    /// Largest sampled point form factor.
+    pub f_max: f64,
+}
+
+/// Estimates F_rs from the receiver `receiver` (world vertices, ccw about
+/// `receiver_normal`) to the source `source` (world vertices, ccw about
+/// `source_normal`), unoccluded. See [`FormFactorEstimate`].
+pub fn node_to_node(
+    receiver: &[DVec3],
+    receiver_normal: DVec3,
+    source: &[DVec3],
+    source_normal: DVec3,
+) -> FormFactorEstimate {
+    let k = receiver.len();
+    if k < 3 || source.len() < 3 {
+        return FormFactorEstimate {
+            f: 0.0,
+            f_center: 0.0,
+            f_min: 0.0,
+            f_max: 0.0,
+        };
+    }
+    let c = centroid3(receiver);
+    let ff = |x: DVec3| point_polygon(x, receiver_normal, source, source_normal);
+    let fc = ff(c);
+    let (mut lo, mut hi) = (fc, fc);
+    let mut acc = 0.0;
+    let mut area = 0.0;
+    // Inner midpoints (c + pᵢ)/2 are shared by two fan triangles.
+    let inner: Vec<f64> = receiver.iter().map(|&p| ff(0.5 * (c + p))).collect();
+    for i in 0..k {
+        let p = receiver[i];
+        let q = receiver[(i + 1) % k];
+        let corner = ff(p + (c - p) * 1e-7);
+        let edge = ff(0.5 * (p + q));
+        let a = 0.5 * (p - c).cross(q - c).dot(receiver_normal);
+        acc += a * (inner[i] + edge + inner[(i + 1) % k]) / 3.0;
+        area += a;
+        for v in [corner, edge, inner[i]] {
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+    }
+    let f = if area > 0.0 { acc / area } else { fc };
+    FormFactorEstimate {
+        f: f.clamp(lo, hi),
+        f_center: fc,
+        f_min: lo,
+        f_max: hi,
+    }
+}
+
+/// Vertex-weighted area centroid of a planar convex polygon in 3D.
+pub fn centroid3(points: &[DVec3]) -> DVec3 {
+    let k = points.len();
+    if k == 0 {
+        return DVec3::ZERO;
+    }
+    let o = points[0];
+    let mut acc = DVec3::ZERO;
+    let mut w = 0.0;
+    for i in 1..k.saturating_sub(1) {
+        let a = (points[i] - o).cross(points[i + 1] - o).length();
+        acc += (o + points[i] + points[i + 1]) * (a / 3.0);
+        w += a;
+    }
+    if w > 0.0 {
+        acc / w
+    } else {
+        points.iter().copied().sum::<DVec3>() / k as f64
+    }
+}
+
+/// How much of a source a receiver sees.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Visibility {
+    /// No candidate occluder in the shaft: V = 1 exactly.
+    Full,
+    /// Some rays blocked, or candidates whose effect was not resolved: V is
+    /// the unblocked fraction of the rays, bounds [0, 1].
+    Partial,
+    /// Every ray blocked: V = 0 (sampled, not proven).
+    Occluded,
+}
+
+/// A visibility estimate V_rs with its bounds.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct VisibilityEstimate {
+    /// Classification.
+    pub class: Visibility,
+    /// Fraction of unblocked rays (1 for full, 0 for occluded).
+    pub v: f64,
+    /// Lower bound: 1 when fully visible, else 0.
+    pub v_min: f64,
+    /// Upper bound: 0 when occluded, else 1.
+    pub v_max: f64,
+    /// Rays cast (0 when the shaft was empty).
+    pub rays: u32,
+}
+
+impl VisibilityEstimate {
+    /// Fully visible: V = 1, bounds [1, 1].
+    pub const FULL: VisibilityEstimate = VisibilityEstimate {
+        class: Visibility::Full,
+        v: 1.0,
+        v_min: 1.0,
+        v_max: 1.0,
+        rays: 0,
+    };
+}
+
+/// One side of a visibility query: a convex planar node of an input polygon.
+#[derive(Clone, Copy, Debug)]
+pub struct VisNode<'a> {
+    /// The input polygon the node belongs to (ignored by the rays).
+    pub polygon: PolygonId,
+    /// The node's world-space outline (convex, planar).
+    pub outline: &'a [DVec3],
+    /// Its front normal.
+    pub normal: DVec3,
+}
+
+/// Estimates V_rs between two nodes.
+///
+/// 1. Candidate occluders: [`Tracer::shaft_candidates`] between the two
+///    outlines (the two input polygons ignored), then an exact plane test: a
+///    candidate whose plane has both outlines on one closed side, or that
+///    lies behind the plane of one node while the other node is in front of
+///    it, can only touch segments lying in a plane, so it is dropped. No
+///    candidate left: fully visible.
+/// 2. Otherwise `rays` stratified rays between jittered points of both
+///    nodes, seeded by `seed` (derive it from the node ids so results do not
+///    depend on threads), tested with [`Tracer::occluded`].
+pub fn node_visibility(
+    scene: &Scene,
+    tracer: &Tracer,
+    receiver: VisNode<'_>,
+    source: VisNode<'_>,
+    rays: u32,
+    seed: u64,
+) -> VisibilityEstimate {
+    let ignore = [receiver.polygon, source.polygon];
+    let size = tracer.scene_size();
+    let eps = 1e-9 * size;
+    let candidates = tracer.shaft_candidates(receiver.outline, source.outline, &ignore);
+    let blocking = candidates.iter().any(|&c| {
+        let Some(poly) = scene.polygons.get(c) else {
+            return true;
+        };
+        !separated(poly, receiver, source, eps)
+    });
+    if !blocking {
+        return VisibilityEstimate::FULL;
+    }
+    let n = rays.max(1);
+    let mut rng = SplitMix64::new(seed);
+    let side = (n as f64).sqrt().ceil().max(1.0) as u32;
+    let strata = side * side;
+    let mut open = 0u32;
+    for k in 0..n {
+        // Receiver stratum k, source stratum a coprime stride away, so pairs
+        // decorrelate without another random permutation.
+        let sr = k % strata;
+        let ss = (k.wrapping_mul(7).wrapping_add(3)) % strata;
+        let pr = stratum_point(receiver.outline, sr, side, &mut rng);
+        let ps = stratum_point(source.outline, ss, side, &mut rng);
+        if !tracer.occluded(pr, ps, &ignore) {
+            open += 1;
+        }
+    }
+    if open == 0 {
+        VisibilityEstimate {
+            class: Visibility::Occluded,
+            v: 0.0,
+            v_min: 0.0,
+            v_max: 0.0,
+            rays: n,
+        }
+    } else {
+        VisibilityEstimate {
+            class: Visibility::Partial,
+            v: open as f64 / n as f64,
+            v_min: 0.0,
+            v_max: 1.0,
+            rays: n,
+        }
+    }
+}
+
+/// True when polygon `c` provably cannot block a segment from a point of `r`
+/// to a point of `s` (except segments lying in a plane, which the rays never
+/// resolve anyway).
+fn separated(c: &crate::scene::Polygon, r: VisNode<'_>, s: VisNode<'_>, eps: f64) -> bool {
+    let side = |pts: &[DVec3], o: DVec3, n: DVec3| -> (bool, bool) {
+        let mut front = true;
+        let mut back = true;
+        for &p in pts {
+            let h = (p - o).dot(n);
+            front &= h >= -eps;
+            back &= h <= eps;
+        }
+        (front, back)
+    };
+    // c's plane separates (weakly) the shaft from nothing: both nodes on one side.
+    let (rf, rb) = side(r.outline, c.frame.origin, c.frame.n);
+    let (sf, sb) = side(s.outline, c.frame.origin, c.frame.n);
+    if (rf && sf) || (rb && sb) {
+        return true;
+    }
+    // c behind one node's plane while the other node is in front of it.
+    for (a, b) in [(r, s), (s, r)] {
+        let o = a.outline[0];
+        let (_, cb) = side(&c.vertices, o, a.normal);
+        let (bf, _) = side(b.outline, o, a.normal);
+        if cb && bf {
+            return true;
+        }
+    }
+    false
+}
+
+/// A jittered point in stratum `index` of a `side × side` grid over the unit
+/// square, mapped onto the convex polygon area-uniformly (fan triangles
+/// chosen by cumulative area along u, then the square-root warp).
+fn stratum_point(points: &[DVec3], index: u32, side: u32, rng: &mut SplitMix64) -> DVec3 {
+    let (i, j) = (index % side, index / side);
+    let u = (i as f64 + rng.next_f64()) / side as f64;
+    let v = (j as f64 + rng.next_f64()) / side as f64;
+    sample_convex(points, u, v)
+}
+
+/// Maps (u, v) ∈ [0,1]² to a point of the convex polygon `points`,
+/// area-uniformly and continuously in u within each fan triangle, so
+/// stratified (u, v) give stratified points.
+pub fn sample_convex(points: &[DVec3], u: f64, v: f64) -> DVec3 {
+    let k = points.len();
+    if k == 0 {
+        return DVec3::ZERO;
+    }
+    if k < 3 {
+        return points[0];
+    }
+    let o = points[0];
+    let areas: Vec<f64> = (1..k - 1)
+        .map(|i| (points[i] - o).cross(points[i + 1] - o).length())
+        .collect();
+    let total: f64 = areas.iter().sum();
+    if total <= 0.0 {
+        return o;
+    }
+    let mut target = u.clamp(0.0, 1.0) * total;
+    let mut t = areas.len() - 1;
+    for (i, &a) in areas.iter().enumerate() {
+        if target <= a || i == areas.len() - 1 {
+            t = i;
+            break;
+        }
+        target -= a;
+    }
+    let uu = if areas[t] > 0.0 {
+        (target / areas[t]).clamp(0.0, 1.0)
+    } else {
+        0.5
+    };
+    let su = uu.sqrt();
+    let (b, c) = (points[t + 1], points[t + 2]);
+    o * (1.0 - su) + b * (su * (1.0 - v)) + c * (su * v)
+}
+
+/// SplitMix64: a tiny, well-mixed deterministic generator for ray jitter.
+#[derive(Clone, Debug)]
+pub struct SplitMix64(u64);
+
+impl SplitMix64 {
+    /// A generator started from `seed`.
+    pub fn new(seed: u64) -> SplitMix64 {
+        SplitMix64(seed)
+    }
+
+    /// Next 64 random bits.
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in [0, 1).
+    pub fn next_f64(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+    }
+}
+
+/// A seed mixing a few ids (node and polygon indices), independent of
+/// threads and call order.
+pub fn seed_from(ids: &[u64]) -> u64 {
+    let mut h = 0x243F_6A88_85A3_08D3u64;
+    for &x in ids {
+        h = SplitMix64::new(h ^ x.wrapping_mul(0x9E37_79B9_7F4A_7C15)).next_u64();
+    }
+    h
 }
 
 #[cfg(test)]
@@ -184,5 +509,43 @@ mod tests {
         ];
         let f = point_polygon(DVec3::ZERO, DVec3::Z, &verts, -DVec3::Z);
         assert!((f - 1.0).abs() < 1e-3);
+    }
+
+    #[test]
+    fn node_to_node_parallel_squares_close_to_howell() {
+        // Unit squares at distance 1: F = 0.19982 (Howell C-11).
+        let x = 1.0f64;
+        let y = 1.0f64;
+        let (a, b) = ((1.0 + x * x).sqrt(), (1.0 + y * y).sqrt());
+        let exact = (2.0 / (PI * x * y))
+            * (((1.0 + x * x) * (1.0 + y * y) / (1.0 + x * x + y * y))
+                .sqrt()
+                .ln()
+                + x * b * (x / b).atan()
+                + y * a * (y / a).atan()
+                - x * x.atan()
+                - y * y.atan());
+        let recv = [
+            DVec3::new(0.0, 0.0, 0.0),
+            DVec3::new(1.0, 0.0, 0.0),
+            DVec3::new(1.0, 1.0, 0.0),
+            DVec3::new(0.0, 1.0, 0.0),
+        ];
+        let src: Vec<DVec3> = recv.iter().rev().map(|p| *p + DVec3::Z).collect();
+        let e = node_to_node(&recv, DVec3::Z, &src, -DVec3::Z);
+        assert!(e.f_min <= e.f && e.f <= e.f_max);
+        assert!(e.f_min < exact && exact < e.f_max);
+        assert!(rel_err(e.f, exact) < 0.05, "{} vs {exact}", e.f);
+    }
+
+    #[test]
+    fn sample_convex_stays_inside() {
+        let tri = [DVec3::ZERO, DVec3::X, DVec3::Y];
+        for i in 0..10 {
+            for j in 0..10 {
+                let p = sample_convex(&tri, i as f64 / 9.0, j as f64 / 9.0);
+                assert!(p.x >= -1e-15 && p.y >= -1e-15 && p.x + p.y <= 1.0 + 1e-15);
+            }
+        }
     }
 }

@@ -1,1 +1,520 @@
-//! Stage module: global (see ARCHITECTURE.md).
+//! The global pass (paper §2, §5): hierarchical radiosity on 2D BSP trees
+//! whose nodes are split along discontinuity segments.
+//!
+//! Every input polygon is the root of a [`Tree`]; initial links
+//! ([`crate::linking`]) join the roots; refinement (eq. 2, see
+//! [`refine`](self#refinement)) splits receivers or sources until every
+//! link's error bound is below ε = tolerance × brightest exitance or its
+//! nodes reach the minimum area; gathering and push–pull solve for the
+//! radiosity; refine and solve alternate until refinement changes nothing.
+//!
+//! # Refinement
+//!
+//! The rule choosing which end of a link to split is documented on the
+//! `refine` module: split the receiver when the form-factor variation
+//! dominates, the source when its radiosity variation does, and under
+//! partial visibility the receiver if it still carries discontinuity
+//! segments, else the larger node.
+//!
+//! # What the local pass uses
+//!
+//! [`GlobalSolution::hierarchy`] holds the public node arenas: each
+//! [`Node`] has its region, [`Node::cut`] and [`Node::children`], its
+//! gathering [`Node::links`] (each [`Link`] with F, F_min/F_max, F at the
+//! receiver centre, V, V_min/V_max) and its radiosity with leaf bounds
+//! [`Node::b_min`]/[`Node::b_max`]. [`GlobalSolution::path_links`] walks
+//! root → leaf (the paper's Shade, Figure 5).
+
+mod link;
+mod node;
+mod query;
+mod refine;
+mod solve;
+mod stats;
+
+pub use link::{Link, LinkEnd, NodeIndex, NodeRef, estimate_link, estimate_visibility};
+pub use node::{Node, Subdivision, Tree};
+pub use stats::GlobalStats;
+
+use crate::control::{Cancelled, Control};
+use crate::disc::DiscontinuitySet;
+use crate::linking::{InitialLinks, LinkingOptions, initial_links};
+use crate::scene::{PolygonId, Scene, Spectrum};
+use crate::trace::Tracer;
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// Why a global pass (or initial linking) stopped.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum GlobalError {
+    /// The user cancelled.
+    #[error(transparent)]
+    Cancelled(#[from] Cancelled),
+    /// A budget was exceeded before the solution converged.
+    #[error(
+        "the global pass needs more than {limit} {what}; raise max_{what} or relax the accuracy (larger tolerance or min_area)"
+    )]
+    Budget {
+        /// "nodes" or "links".
+        what: &'static str,
+        /// The limit that was hit.
+        limit: usize,
+    },
+    /// An option is out of range.
+    #[error("option `{name}`: {message}")]
+    InvalidOption {
+        /// The option's name.
+        name: &'static str,
+        /// What was expected and what was given.
+        message: String,
+    },
+    /// Initial links made for another scene.
+    #[error("the initial links cover {got} polygons but the scene has {expected}")]
+    LinksMismatch {
+        /// Polygons in the scene.
+        expected: usize,
+        /// Receivers in the links.
+        got: usize,
+    },
+}
+
+/// Accuracy presets: (tolerance, minimum node area relative to the scene).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Accuracy {
+    /// tolerance 0.05, min_area 1e-4 × size².
+    Low,
+    /// tolerance 0.01, min_area 2e-5 × size².
+    #[default]
+    Medium,
+    /// tolerance 0.002, min_area 4e-6 × size².
+    High,
+}
+
+impl Accuracy {
+    /// (tolerance relative to the brightest exitance, min_area as a
+    /// fraction of the squared scene size).
+    pub fn preset(self) -> (f64, f64) {
+        match self {
+            Accuracy::Low => (0.05, 1e-4),
+            Accuracy::Medium => (0.01, 2e-5),
+            Accuracy::High => (0.002, 4e-6),
+        }
+    }
+
+    /// Parses "low", "medium", "high" (case-insensitive).
+    pub fn parse(s: &str) -> Option<Accuracy> {
+        match s.to_ascii_lowercase().as_str() {
+            "low" => Some(Accuracy::Low),
+            "medium" => Some(Accuracy::Medium),
+            "high" => Some(Accuracy::High),
+            _ => None,
+        }
+    }
+}
+
+/// Options of the global pass. Every field has a default; `tolerance` and
+/// `min_area` override the preset's.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GlobalOptions {
+    /// The preset.
+    pub accuracy: Accuracy,
+    /// Link error tolerance relative to the brightest source exitance.
+    pub tolerance: Option<f64>,
+    /// Minimum node area in the scene's units (m²).
+    pub min_area: Option<f64>,
+    /// Discontinuity-driven or regular splits.
+    pub subdivision: Subdivision,
+    /// Initial linking options (primary sources, culling, rays). When the
+    /// primary sources are not given, those of the discontinuity set are
+    /// used, else the emitters.
+    pub linking: LinkingOptions,
+    /// Rays per visibility estimate of refined links.
+    pub visibility_rays: u32,
+    /// Most nodes in all trees together.
+    pub max_nodes: usize,
+    /// Most links in all trees together.
+    pub max_links: usize,
+    /// Most refine/solve iterations.
+    pub max_iterations: usize,
+    /// A solve stops when the largest leaf change is below this fraction of
+    /// ε.
+    pub solve_fraction: f64,
+    /// Most gather sweeps per solve.
+    pub max_sweeps: usize,
+}
+
+impl Default for GlobalOptions {
+    fn default() -> Self {
+        GlobalOptions {
+            accuracy: Accuracy::Medium,
+            tolerance: None,
+            min_area: None,
+            subdivision: Subdivision::Discontinuity,
+            linking: LinkingOptions::default(),
+            visibility_rays: 16,
+            max_nodes: 2_000_000,
+            max_links: 8_000_000,
+            max_iterations: 30,
+            solve_fraction: 0.01,
+            max_sweeps: 500,
+        }
+    }
+}
+
+impl GlobalOptions {
+    /// Options with a preset.
+    pub fn with_accuracy(accuracy: Accuracy) -> GlobalOptions {
+        GlobalOptions {
+            accuracy,
+            ..Default::default()
+        }
+    }
+
+    /// The tolerance in effect.
+    pub fn resolved_tolerance(&self) -> f64 {
+        self.tolerance.unwrap_or(self.accuracy.preset().0)
+    }
+
+    /// The minimum node area in effect for `scene`.
+    pub fn resolved_min_area(&self, scene: &Scene) -> f64 {
+        self.min_area.unwrap_or_else(|| {
+            let s = scene.size();
+            self.accuracy.preset().1 * s * s
+        })
+    }
+
+    fn validate(&self) -> Result<(), GlobalError> {
+        let bad = |name: &'static str, message: String| Err(GlobalError::InvalidOption { name, message });
+        let t = self.resolved_tolerance();
+        if !(t > 0.0 && t.is_finite()) {
+            return bad("tolerance", format!("expected a finite value > 0, got {t}"));
+        }
+        if let Some(a) = self.min_area {
+            if !(a >= 0.0 && a.is_finite()) {
+                return bad("min_area", format!("expected a finite value ≥ 0, got {a}"));
+            }
+        }
+        if self.visibility_rays == 0 {
+            return bad("visibility_rays", "expected at least 1".into());
+        }
+        if self.max_iterations == 0 || self.max_sweeps == 0 {
+            return bad("max_iterations", "expected at least 1 iteration and sweep".into());
+        }
+        if !(self.solve_fraction > 0.0 && self.solve_fraction <= 1.0) {
+            return bad(
+                "solve_fraction",
+                format!("expected a value in (0, 1], got {}", self.solve_fraction),
+            );
+        }
+        Ok(())
+    }
+}
+
+/// The BSP trees of all polygons, indexed by [`PolygonId`].
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Hierarchy {
+    /// One tree per input polygon.
+    pub trees: Vec<Tree>,
+}
+
+impl Hierarchy {
+    /// One root per polygon holding its discontinuity segments (clipped),
+    /// no links, radiosity = emission.
+    pub fn new(scene: &Scene, discontinuities: Option<&DiscontinuitySet>) -> Hierarchy {
+        let trees = scene
+            .polygons
+            .par_iter()
+            .enumerate()
+            .map(|(id, p)| {
+                let segs = discontinuities.map_or(&[][..], |d| d.segments(id));
+                let mut t = Tree::new(id, p.frame, p.outline.clone(), segs);
+                let root = &mut t.nodes[0];
+                root.radiosity = p.material.emission;
+                root.b_min = p.material.emission;
+                root.b_max = p.material.emission;
+                t
+            })
+            .collect();
+        Hierarchy { trees }
+    }
+
+    /// A node.
+    pub fn node(&self, r: NodeRef) -> Option<&Node> {
+        self.trees.get(r.polygon)?.nodes.get(r.node as usize)
+    }
+
+    /// Nodes of all trees.
+    pub fn node_count(&self) -> usize {
+        self.trees.iter().map(|t| t.nodes.len()).sum()
+    }
+
+    /// Links of all trees.
+    pub fn link_count(&self) -> usize {
+        self.trees
+            .iter()
+            .flat_map(|t| &t.nodes)
+            .map(|n| n.links.len())
+            .sum()
+    }
+}
+
+/// The result of the global pass: everything the local pass and the
+/// queries need.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GlobalSolution {
+    /// The trees, with links and radiosities.
+    pub hierarchy: Hierarchy,
+    /// The primary sources (sorted).
+    pub primary_sources: Vec<PolygonId>,
+    /// Fully occluded initial links with a primary source at one end
+    /// (root to root): not gathered, kept so exact visibility can revisit
+    /// them.
+    pub occluded_primary: Vec<Link>,
+    /// Reflectance per polygon.
+    pub reflectance: Vec<Spectrum>,
+    /// Emission per polygon.
+    pub emission: Vec<Spectrum>,
+    /// Tolerance used (relative).
+    pub tolerance: f64,
+    /// Absolute link error threshold ε = tolerance × brightest exitance.
+    pub epsilon: f64,
+    /// Minimum node area used.
+    pub min_area: f64,
+    /// Subdivision mode used.
+    pub subdivision: Subdivision,
+    /// Statistics.
+    pub stats: GlobalStats,
+}
+
+/// Runs initial linking, then [`global_pass_with_links`].
+pub fn global_pass(
+    scene: &Scene,
+    tracer: &Tracer,
+    discontinuities: Option<&DiscontinuitySet>,
+    options: &GlobalOptions,
+    control: &Control,
+) -> Result<GlobalSolution, GlobalError> {
+    options.validate()?;
+    let mut lopts = options.linking.clone();
+    if lopts.primary_sources.is_none() {
+        if let Some(d) = discontinuities.filter(|d| !d.sources.is_empty()) {
+            lopts.primary_sources = Some(d.sources.clone());
+        }
+    }
+    let links = initial_links(scene, tracer, &lopts, control)?;
+    global_pass_with_links(scene, tracer, &links, discontinuities, options, control)
+}
+
+/// The global pass from given initial links (reuse one linking for several
+/// settings).
+pub fn global_pass_with_links(
+    scene: &Scene,
+    tracer: &Tracer,
+    links: &InitialLinks,
+    discontinuities: Option<&DiscontinuitySet>,
+    options: &GlobalOptions,
+    control: &Control,
+) -> Result<GlobalSolution, GlobalError> {
+    let start = Instant::now();
+    options.validate()?;
+    let n = scene.polygons.len();
+    if links.per_receiver.len() != n {
+        return Err(GlobalError::LinksMismatch {
+            expected: n,
+            got: links.per_receiver.len(),
+        });
+    }
+    let tolerance = options.resolved_tolerance();
+    let epsilon = tolerance * scene.brightest_exitance();
+    let min_area = options.resolved_min_area(scene);
+    let mode = options.subdivision;
+    let reflectance: Vec<Spectrum> = scene.polygons.iter().map(|p| p.material.reflectance).collect();
+    let emission: Vec<Spectrum> = scene.polygons.iter().map(|p| p.material.emission).collect();
+
+    let mut hierarchy = Hierarchy::new(scene, discontinuities);
+    for (t, l) in hierarchy.trees.iter_mut().zip(&links.per_receiver) {
+        t.nodes[0].links = l.clone();
+    }
+    let mut stats = GlobalStats {
+        input_polygons: n,
+        discontinuity_segments: hierarchy.trees.iter().map(|t| t.nodes[0].segments.len()).sum(),
+        initial_links: links.stats.initial_links,
+        links_after_culling: links.count(),
+        seconds_linking: links.stats.seconds,
+        seconds_setup: start.elapsed().as_secs_f64(),
+        ..Default::default()
+    };
+
+    let mut solved = false;
+    for _ in 0..options.max_iterations {
+        control.check()?;
+        let t0 = Instant::now();
+        let changed = refine_all(
+            scene, tracer, &mut hierarchy, &reflectance, epsilon, min_area, mode, options, control,
+        )?;
+        stats.seconds_refine += t0.elapsed().as_secs_f64();
+        stats.refinement_iterations += 1;
+        if !changed && solved {
+            stats.converged = stats.final_change <= options.solve_fraction * epsilon;
+            break;
+        }
+        let t1 = Instant::now();
+        let (sweeps, change) = solve_all(&mut hierarchy, &reflectance, &emission, epsilon, options, control)?;
+        stats.seconds_solve += t1.elapsed().as_secs_f64();
+        stats.solve_sweeps += sweeps;
+        stats.final_change = change;
+        solved = true;
+        control.progress("global pass", stats.refinement_iterations as u64, None);
+    }
+
+    let mut leaf_depth = 0u64;
+    for t in &hierarchy.trees {
+        for nd in &t.nodes {
+            stats.total_nodes += 1;
+            stats.total_links += nd.links.len();
+            stats.node_bytes += std::mem::size_of::<Node>()
+                + nd.region.points.capacity() * std::mem::size_of::<crate::geom::DVec2>()
+                + nd.segments.capacity() * std::mem::size_of::<crate::disc::Segment>();
+            stats.link_bytes += nd.links.capacity() * std::mem::size_of::<Link>();
+            if nd.is_leaf() {
+                stats.leaf_nodes += 1;
+                leaf_depth += nd.depth as u64;
+            }
+        }
+    }
+    stats.average_depth = if stats.leaf_nodes > 0 {
+        leaf_depth as f64 / stats.leaf_nodes as f64
+    } else {
+        0.0
+    };
+    stats.seconds_total = start.elapsed().as_secs_f64() + stats.seconds_linking;
+    Ok(GlobalSolution {
+        hierarchy,
+        primary_sources: links.primary_sources.clone(),
+        occluded_primary: links.occluded_primary.clone(),
+        reflectance,
+        emission,
+        tolerance,
+        epsilon,
+        min_area,
+        subdivision: mode,
+        stats,
+    })
+}
+
+/// Refinement passes until nothing changes; true when any link changed.
+#[allow(clippy::too_many_arguments)]
+fn refine_all(
+    scene: &Scene,
+    tracer: &Tracer,
+    hierarchy: &mut Hierarchy,
+    reflectance: &[Spectrum],
+    epsilon: f64,
+    min_area: f64,
+    mode: Subdivision,
+    options: &GlobalOptions,
+    control: &Control,
+) -> Result<bool, GlobalError> {
+    let mut any = false;
+    // Each pass can only deepen sources by one level, so the depth of the
+    // trees (bounded by min_area) bounds the passes; the cap is a guard.
+    for _ in 0..256 {
+        control.check()?;
+        let snapshot = refine::Snapshot::take(&hierarchy.trees, min_area);
+        let total_nodes = hierarchy.node_count();
+        let node_counts: Vec<usize> = hierarchy.trees.iter().map(|t| t.nodes.len()).collect();
+        let link_counts: Vec<usize> = hierarchy
+            .trees
+            .iter()
+            .map(|t| t.nodes.iter().map(|n| n.links.len()).sum())
+            .collect();
+        let total_links: usize = link_counts.iter().sum();
+        let outcomes: Vec<refine::PassOutcome> = hierarchy
+            .trees
+            .par_iter_mut()
+            .enumerate()
+            .map(|(p, tree)| {
+                control.check()?;
+                let ctx = refine::RefineContext {
+                    scene,
+                    tracer,
+                    snapshot: &snapshot,
+                    epsilon,
+                    min_area,
+                    mode,
+                    rays: options.visibility_rays,
+                    max_nodes: options.max_nodes.saturating_sub(total_nodes - node_counts[p]),
+                    max_links: options.max_links.saturating_sub(total_links - link_counts[p]),
+                    budget: (options.max_nodes, options.max_links),
+                };
+                refine::refine_tree(tree, reflectance[p], &ctx)
+            })
+            .collect::<Result<_, GlobalError>>()?;
+        let mut requests: Vec<NodeRef> = Vec::new();
+        let mut changed = false;
+        for o in outcomes {
+            changed |= o.changed;
+            requests.extend(o.requests);
+        }
+        requests.sort_unstable();
+        requests.dedup();
+        for r in &requests {
+            hierarchy.trees[r.polygon].subdivide(r.node, min_area, mode);
+        }
+        let nodes = hierarchy.node_count();
+        if nodes > options.max_nodes {
+            return Err(GlobalError::Budget {
+                what: "nodes",
+                limit: options.max_nodes,
+            });
+        }
+        if hierarchy.link_count() > options.max_links {
+            return Err(GlobalError::Budget {
+                what: "links",
+                limit: options.max_links,
+            });
+        }
+        any |= changed || !requests.is_empty();
+        if !changed && requests.is_empty() {
+            break;
+        }
+    }
+    Ok(any)
+}
+
+/// Gather/push–pull sweeps until the largest leaf change is below
+/// `solve_fraction × ε`; returns (sweeps, last change).
+fn solve_all(
+    hierarchy: &mut Hierarchy,
+    reflectance: &[Spectrum],
+    emission: &[Spectrum],
+    epsilon: f64,
+    options: &GlobalOptions,
+    control: &Control,
+) -> Result<(usize, f64), GlobalError> {
+    let threshold = options.solve_fraction * epsilon;
+    let mut change = f64::INFINITY;
+    let mut sweeps = 0;
+    while sweeps < options.max_sweeps {
+        control.check()?;
+        let previous: Vec<Vec<Spectrum>> = hierarchy
+            .trees
+            .par_iter()
+            .map(|t| t.nodes.iter().map(|n| n.radiosity).collect())
+            .collect();
+        change = hierarchy
+            .trees
+            .par_iter_mut()
+            .enumerate()
+            .map(|(p, t)| solve::sweep_tree(t, reflectance[p], emission[p], &previous))
+            .collect::<Vec<f64>>()
+            .into_iter()
+            .fold(0.0, f64::max);
+        sweeps += 1;
+        if change <= threshold {
+            break;
+        }
+    }
+    Ok((sweeps, change))
+}

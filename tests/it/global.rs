@@ -1,1 +1,347 @@
-//! Integration tests: global.
+//! Integration tests: initial linking and the global pass, against exact
+//! configuration factors (Howell), the closed-cube furnace, energy balance,
+//! thread-count determinism, discontinuity-driven splits and budgets.
+
+use penumbra::control::Control;
+use penumbra::disc::{DiscontinuitySet, Order, Segment};
+use penumbra::geom::{ConvexPolygon2, DVec2, DVec3};
+use penumbra::global::{
+    Accuracy, GlobalError, GlobalOptions, Subdivision, Tree, global_pass,
+};
+use penumbra::linking::{LinkingOptions, initial_links};
+use penumbra::scene::{Material, Scene, Spectrum};
+use penumbra::trace::Tracer;
+use std::f64::consts::PI;
+
+fn grey(r: f64) -> Material {
+    Material::diffuse(Spectrum::splat(r))
+}
+
+fn light(e: f64) -> Material {
+    Material::emitter(Spectrum::splat(e))
+}
+
+/// Howell C-11: parallel directly opposed rectangles a × b at distance c.
+fn howell_parallel_plates(a: f64, b: f64, c: f64) -> f64 {
+    let (x, y) = (a / c, b / c);
+    let (sx, sy) = ((1.0 + x * x).sqrt(), (1.0 + y * y).sqrt());
+    (2.0 / (PI * x * y))
+        * (((1.0 + x * x) * (1.0 + y * y) / (1.0 + x * x + y * y)).sqrt().ln()
+            + x * sy * (x / sy).atan()
+            + y * sx * (y / sx).atan()
+            - x * x.atan()
+            - y * y.atan())
+}
+
+/// Howell C-14: perpendicular rectangles with a common edge of length l;
+/// from the w × l rectangle to the h × l one.
+fn howell_perpendicular_plates(w: f64, h: f64, l: f64) -> f64 {
+    let (ww, hh) = (w / l, h / l);
+    let (w2, h2) = (ww * ww, hh * hh);
+    let s = (w2 + h2).sqrt();
+    let log = 0.25
+        * (((1.0 + w2) * (1.0 + h2) / (1.0 + w2 + h2)).ln()
+            + w2 * (w2 * (1.0 + w2 + h2) / ((1.0 + w2) * (w2 + h2))).ln()
+            + h2 * (h2 * (1.0 + h2 + w2) / ((1.0 + h2) * (h2 + w2))).ln());
+    (ww * (1.0 / ww).atan() + hh * (1.0 / hh).atan() - s * (1.0 / s).atan() + log) / (PI * ww)
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs()
+}
+
+fn run(scene: &Scene, disc: Option<&DiscontinuitySet>, opts: &GlobalOptions) -> penumbra::global::GlobalSolution {
+    let tracer = Tracer::new(scene);
+    match global_pass(scene, &tracer, disc, opts, &Control::none()) {
+        Ok(g) => g,
+        Err(e) => panic!("global pass failed: {e}"),
+    }
+}
+
+#[test]
+fn parallel_unit_squares_match_howell() {
+    let mut s = Scene::new();
+    // Receiver z = 0 facing +z, emitter z = 1 facing −z.
+    let r = s.add_quad(DVec3::ZERO, DVec3::X, DVec3::Y, grey(0.5)).unwrap();
+    s.add_quad(DVec3::Z, DVec3::Y, DVec3::X, light(1.0)).unwrap();
+    let g = run(&s, None, &GlobalOptions::default());
+    let exact = 0.5 * howell_parallel_plates(1.0, 1.0, 1.0);
+    assert!((howell_parallel_plates(1.0, 1.0, 1.0) - 0.19982).abs() < 1e-5);
+    let b = g.average_radiosity(r).unwrap()[0];
+    let err = rel(b, exact);
+    eprintln!("parallel: B = {b:.6}, exact {exact:.6}, rel err {err:.2e}, {:?}", g.stats);
+    assert!(err < 0.005, "B = {b}, exact {exact}");
+    assert_eq!(g.stats.links_after_culling, 2);
+}
+
+#[test]
+fn perpendicular_unit_squares_match_howell() {
+    let mut s = Scene::new();
+    // Floor y = 0 facing +y, wall z = 0 facing +z, sharing the x axis edge.
+    let r = s.add_quad(DVec3::ZERO, DVec3::Z, DVec3::X, grey(0.5)).unwrap();
+    s.add_quad(DVec3::ZERO, DVec3::X, DVec3::Y, light(1.0)).unwrap();
+    assert!(s.polygons[r].normal().y > 0.99);
+    let g = run(&s, None, &GlobalOptions::default());
+    let f = howell_perpendicular_plates(1.0, 1.0, 1.0);
+    assert!((f - 0.20004).abs() < 1e-5, "{f}");
+    let b = g.average_radiosity(r).unwrap()[0];
+    let err = rel(b, 0.5 * f);
+    eprintln!("perpendicular: B = {b:.6}, exact {:.6}, rel err {err:.2e}", 0.5 * f);
+    assert!(err < 0.005, "B = {b}, exact {}", 0.5 * f);
+}
+
+#[test]
+fn closed_cube_furnace() {
+    let mut s = Scene::new();
+    let m = Material {
+        reflectance: Spectrum::splat(0.5),
+        emission: Spectrum::splat(1.0),
+    };
+    s.add_room(DVec3::ZERO, DVec3::ONE, m).unwrap();
+    let tracer = Tracer::new(&s);
+    let links = initial_links(&s, &tracer, &LinkingOptions::default(), &Control::none()).unwrap();
+    assert_eq!(links.stats.partially_visible, 0);
+    assert_eq!(links.stats.fully_visible, 30);
+    let g = run(&s, None, &GlobalOptions::default());
+    let mut worst = 0.0f64;
+    for id in 0..6 {
+        for (_, b) in g.leaves(id) {
+            for c in 0..3 {
+                worst = worst.max(rel(b[c], 2.0));
+            }
+        }
+        let p = g.radiosity(id, s.polygons[id].centroid).unwrap();
+        worst = worst.max(rel(p[0], 2.0));
+    }
+    eprintln!("furnace: worst rel err {worst:.2e}, {:?}", g.stats);
+    assert!(worst < 1e-3, "worst {worst}");
+}
+
+/// In a closed room every emitted watt is absorbed somewhere: Σ A E =
+/// Σ A (1 − ρ) H with irradiance H = (B − E)/ρ on each leaf.
+#[test]
+fn closed_room_energy_balance() {
+    let mut s = Scene::new();
+    let ids = s
+        .add_room(DVec3::ZERO, DVec3::new(2.0, 1.0, 1.5), grey(0.5))
+        .unwrap();
+    let rhos = [0.3, 0.2, 0.5, 0.6, 0.7, 0.4];
+    for (k, &id) in ids.iter().enumerate() {
+        s.polygons[id].material.reflectance = Spectrum::splat(rhos[k]);
+    }
+    // The ceiling emits.
+    s.polygons[ids[1]].material.emission = Spectrum::splat(1.0);
+    let mut opts = GlobalOptions::with_accuracy(Accuracy::High);
+    opts.tolerance = Some(0.002);
+    let g = run(&s, None, &opts);
+    let mut emitted = 0.0;
+    let mut absorbed = 0.0;
+    for id in 0..s.polygons.len() {
+        let m = s.polygons[id].material;
+        emitted += s.polygons[id].area * m.emission[0];
+        let tree = g.tree(id).unwrap();
+        for leaf in tree.leaves() {
+            let n = &tree.nodes[leaf as usize];
+            let h = (n.radiosity[0] - m.emission[0]) / m.reflectance[0];
+            absorbed += n.area * (1.0 - m.reflectance[0]) * h;
+        }
+    }
+    let err = rel(absorbed, emitted);
+    eprintln!("energy: emitted {emitted:.6}, absorbed {absorbed:.6}, rel {err:.2e}");
+    assert!(err < 0.01, "emitted {emitted}, absorbed {absorbed}");
+}
+
+/// A box on a floor under an area light, with a hand-made D0 square around
+/// the box's footprint and a few D2 lines.
+fn shadow_scene() -> (Scene, DiscontinuitySet) {
+    let mut s = Scene::new();
+    let floor = s
+        .add_quad(DVec3::ZERO, DVec3::new(0.0, 0.0, 4.0), DVec3::new(4.0, 0.0, 0.0), grey(0.6))
+        .unwrap();
+    s.add_box(DVec3::new(1.5, 0.0, 1.5), DVec3::new(2.5, 1.0, 2.5), grey(0.4))
+        .unwrap();
+    s.add_quad(
+        DVec3::new(1.5, 3.0, 1.5),
+        DVec3::new(1.0, 0.0, 0.0),
+        DVec3::new(0.0, 0.0, 1.0),
+        light(10.0),
+    )
+    .unwrap();
+    let frame = s.polygons[floor].frame;
+    let mut d = DiscontinuitySet::empty(s.polygons.len());
+    let corners = [
+        DVec3::new(1.5, 0.0, 1.5),
+        DVec3::new(2.5, 0.0, 1.5),
+        DVec3::new(2.5, 0.0, 2.5),
+        DVec3::new(1.5, 0.0, 2.5),
+    ];
+    for i in 0..4 {
+        d.per_polygon[floor].push(Segment {
+            a: frame.to_local(corners[i]),
+            b: frame.to_local(corners[(i + 1) % 4]),
+            order: Order::D0,
+            source: 1,
+            occluder: 1,
+        });
+        d.per_polygon[floor].push(Segment {
+            a: frame.to_local(corners[i]),
+            b: frame.to_local(corners[i] + (corners[i] - DVec3::new(2.0, 0.0, 2.0)) * 1.5),
+            order: Order::D2,
+            source: 7,
+            occluder: 1,
+        });
+    }
+    d.sources = vec![s.polygons.len() - 1];
+    (s, d)
+}
+
+#[test]
+fn same_numbers_for_one_and_two_threads() {
+    let (s, d) = shadow_scene();
+    let opts = GlobalOptions::with_accuracy(Accuracy::Low);
+    let solve_with = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| run(&s, Some(&d), &opts))
+    };
+    let a = solve_with(1);
+    let b = solve_with(2);
+    assert_eq!(a.hierarchy, b.hierarchy);
+    assert_eq!(a.stats.total_links, b.stats.total_links);
+    assert!(a.stats.total_nodes > s.polygons.len());
+    assert!(a.stats.discontinuity_segments > 0);
+    // Something is in shadow next to the box and lit further away.
+    let near = a.radiosity(0, DVec3::new(1.45, 0.0, 2.0)).unwrap()[0];
+    let far = a.radiosity(0, DVec3::new(2.0, 0.0, 3.9)).unwrap()[0];
+    assert!(near >= 0.0 && far > 0.0);
+    let mut path = a.path_links(0, DVec2::new(2.0, 3.9)).peekable();
+    assert!(path.peek().is_some());
+}
+
+fn unit_square() -> ConvexPolygon2 {
+    ConvexPolygon2::new(vec![
+        DVec2::new(0.0, 0.0),
+        DVec2::new(1.0, 0.0),
+        DVec2::new(1.0, 1.0),
+        DVec2::new(0.0, 1.0),
+    ])
+}
+
+fn seg(a: (f64, f64), b: (f64, f64), order: Order) -> Segment {
+    Segment {
+        a: DVec2::new(a.0, a.1),
+        b: DVec2::new(b.0, b.1),
+        order,
+        source: 0,
+        occluder: 0,
+    }
+}
+
+#[test]
+fn d0_segment_drives_the_split() {
+    let mut s = Scene::new();
+    s.add_quad(DVec3::ZERO, DVec3::X, DVec3::Y, grey(0.5)).unwrap();
+    let frame = s.polygons[0].frame;
+    let outline = unit_square();
+    // A balanced D2 line and an unbalanced D0 line: D0 wins.
+    let segs = [
+        seg((0.5, -1.0), (0.5, 2.0), Order::D2),
+        seg((0.2, 0.3), (0.9, 0.3), Order::D0),
+        seg((0.0, 0.0), (1.0, 1.0), Order::D1),
+    ];
+    let mut t = Tree::new(0, frame, outline, &segs);
+    assert_eq!(t.nodes[0].segments.len(), 3);
+    assert!(t.subdivide(0, 1e-6, Subdivision::Discontinuity));
+    let [l, r] = t.nodes[0].children.unwrap();
+    let (al, ar) = (t.nodes[l as usize].area, t.nodes[r as usize].area);
+    assert!((al.min(ar) - 0.3).abs() < 1e-12 && (al.max(ar) - 0.7).abs() < 1e-12);
+    let cut = t.nodes[0].cut.unwrap();
+    for c in [l, r] {
+        let on_cut = t.nodes[c as usize]
+            .region
+            .points
+            .iter()
+            .filter(|p| cut.signed_distance(**p).abs() < 1e-15 && (p.y - 0.3).abs() < 1e-15)
+            .count();
+        assert_eq!(on_cut, 2);
+        // The D0 is consumed; the D2 and D1 go to both children, clipped.
+        let segs = &t.nodes[c as usize].segments;
+        assert_eq!(segs.len(), 2, "{segs:?}");
+        assert!(segs.iter().all(|s| s.order != Order::D0));
+    }
+    // Next split of the larger child: D1 before D2.
+    let big = if al > ar { l } else { r };
+    assert!(t.subdivide(big, 1e-6, Subdivision::Discontinuity));
+    let cut = t.nodes[big as usize].cut.unwrap();
+    assert!(cut.signed_distance(DVec2::new(0.8, 0.8)).abs() < 1e-12);
+}
+
+#[test]
+fn regular_split_halves_and_ignores_segments() {
+    let mut s = Scene::new();
+    s.add_quad(DVec3::ZERO, DVec3::X, DVec3::Y, grey(0.5)).unwrap();
+    let tri = ConvexPolygon2::new(vec![DVec2::new(0.0, 0.0), DVec2::new(3.0, 0.0), DVec2::new(0.5, 1.0)]);
+    let mut t = Tree::new(0, s.polygons[0].frame, tri, &[seg((0.1, 0.1), (0.2, 0.9), Order::D0)]);
+    assert!(t.subdivide(0, 1e-6, Subdivision::Regular));
+    let [l, r] = t.nodes[0].children.unwrap();
+    assert!((t.nodes[l as usize].area - t.nodes[r as usize].area).abs() < 1e-12);
+    // Below the minimum area nothing splits.
+    assert!(!t.subdivide(l, 10.0, Subdivision::Regular));
+}
+
+#[test]
+fn budget_is_a_clear_error() {
+    let mut s = Scene::new();
+    s.add_quad(DVec3::ZERO, DVec3::X, DVec3::Y, grey(0.5)).unwrap();
+    s.add_quad(DVec3::new(0.0, 0.0, 0.1), DVec3::Y, DVec3::X, light(1.0)).unwrap();
+    let tracer = Tracer::new(&s);
+    let opts = GlobalOptions {
+        tolerance: Some(1e-5),
+        min_area: Some(0.0),
+        max_nodes: 50,
+        ..Default::default()
+    };
+    let e = global_pass(&s, &tracer, None, &opts, &Control::none()).unwrap_err();
+    assert_eq!(e, GlobalError::Budget { what: "nodes", limit: 50 });
+    assert!(e.to_string().contains("50"));
+}
+
+#[test]
+fn occluded_primary_links_are_kept_apart_and_culling_drops_weak_links() {
+    let mut s = Scene::new();
+    let r = s.add_quad(DVec3::ZERO, DVec3::X, DVec3::Y, grey(0.5)).unwrap();
+    let e = s.add_quad(DVec3::new(0.0, 0.0, 2.0), DVec3::Y, DVec3::X, light(1.0)).unwrap();
+    // A large blocker between them (two-sided for rays).
+    s.add_quad(DVec3::new(-5.0, -5.0, 1.0), DVec3::new(10.0, 0.0, 0.0), DVec3::new(0.0, 10.0, 0.0), grey(0.5))
+        .unwrap();
+    // A far, tiny reflector facing the receiver.
+    s.add_quad(DVec3::new(0.0, 0.0, 0.5), DVec3::new(0.0, 0.01, 0.0), DVec3::new(0.01, 0.0, 0.0), grey(0.5))
+        .unwrap();
+    let tracer = Tracer::new(&s);
+    let l = initial_links(&s, &tracer, &LinkingOptions::default(), &Control::none()).unwrap();
+    assert!(l.per_receiver[r].iter().all(|k| k.source.polygon != e));
+    assert!(l.occluded_primary.iter().any(|k| k.receiver.polygon == r && k.source.polygon == e));
+    assert!(l.occluded_primary.iter().any(|k| k.receiver.polygon == e && k.source.polygon == r));
+    let culled = initial_links(
+        &s,
+        &tracer,
+        &LinkingOptions {
+            cull_threshold: 1e-3,
+            ..Default::default()
+        },
+        &Control::none(),
+    )
+    .unwrap();
+    assert!(culled.stats.culled > 0);
+    assert!(culled.count() < l.count());
+}
+
+#[test]
+fn cancelled_control_stops_the_pass() {
+    let mut s = Scene::new();
+    s.add_room(DVec3::ZERO, DVec3::ONE, grey(0.5)).unwrap();
+    let tracer = Tracer::new(&s);
+    let c = Control::none();
+    c.cancel();
+    let e = global_pass(&s, &tracer, None, &GlobalOptions::default(), &c).unwrap_err();
+    assert!(matches!(e, GlobalError::Cancelled(_)));
+}

@@ -1,0 +1,344 @@
+//! The 2D BSP tree of one input polygon (paper §5, Figure 2): an arena of
+//! convex nodes in the polygon's frame, split along discontinuity lines or,
+//! without them, into two halves of equal area.
+
+use super::link::{Link, NodeIndex};
+use crate::disc::Segment;
+use crate::geom::{ConvexPolygon2, DVec2, DVec3, Frame, Line2};
+use crate::scene::{PolygonId, Spectrum};
+
+/// How nodes are split.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Subdivision {
+    /// Along discontinuity segments first (D0 before D1/D2, most balanced
+    /// first), then equal-area splits (the paper's method).
+    #[default]
+    Discontinuity,
+    /// Equal-area splits only, segments ignored (plain HR, for comparison).
+    Regular,
+}
+
+/// A node of a polygon's BSP tree.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Node {
+    /// Region in the polygon's frame (convex, counter-clockwise).
+    pub region: ConvexPolygon2,
+    /// Area of the region.
+    pub area: f64,
+    /// Depth (root 0).
+    pub depth: u32,
+    /// Parent node (`None` at the root).
+    pub parent: Option<NodeIndex>,
+    /// Children `[left, right]` of [`Node::cut`], or `None` for a leaf.
+    pub children: Option<[NodeIndex; 2]>,
+    /// The line the node was split along: `children[0]` holds the points of
+    /// positive signed distance (its left), `children[1]` the others.
+    pub cut: Option<Line2>,
+    /// The discontinuity segments crossing this node's region, clipped to it
+    /// (only kept while they may still drive a split).
+    pub segments: Vec<Segment>,
+    /// The links this node gathers over (it is their receiver).
+    pub links: Vec<Link>,
+    /// Radiosity gathered over this node's own links: ρ Σ F·V·B_source.
+    pub gathered: Spectrum,
+    /// Total radiosity: for a leaf E + ρ·(everything gathered on the path
+    /// from the root), for an interior node the area average of its children.
+    pub radiosity: Spectrum,
+    /// Smallest leaf radiosity under this node.
+    pub b_min: Spectrum,
+    /// Largest leaf radiosity under this node.
+    pub b_max: Spectrum,
+    /// Set once a split was attempted and failed (too thin to cut).
+    pub unsplittable: bool,
+}
+
+impl Node {
+    fn new(region: ConvexPolygon2, depth: u32, parent: Option<NodeIndex>) -> Node {
+        let area = region.area();
+        Node {
+            region,
+            area,
+            depth,
+            parent,
+            children: None,
+            cut: None,
+            segments: Vec::new(),
+            links: Vec::new(),
+            gathered: Spectrum::ZERO,
+            radiosity: Spectrum::ZERO,
+            b_min: Spectrum::ZERO,
+            b_max: Spectrum::ZERO,
+            unsplittable: false,
+        }
+    }
+
+    /// True when the node has no children.
+    pub fn is_leaf(&self) -> bool {
+        self.children.is_none()
+    }
+}
+
+/// The BSP tree of one input polygon.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Tree {
+    /// The polygon.
+    pub polygon: PolygonId,
+    /// The polygon's frame (node regions are in its coordinates).
+    pub frame: Frame,
+    /// Relative geometric epsilon for splits (1e-9 × polygon size).
+    pub eps: f64,
+    /// Node arena; index 0 is the root (the whole polygon). Nodes are only
+    /// ever appended.
+    pub nodes: Vec<Node>,
+}
+
+impl Tree {
+    /// A single-node tree over `outline`, holding the `segments` that cross
+    /// it (clipped to it).
+    pub fn new(
+        polygon: PolygonId,
+        frame: Frame,
+        outline: ConvexPolygon2,
+        segments: &[Segment],
+    ) -> Tree {
+        let eps = 1e-9 * outline.size().max(f64::MIN_POSITIVE);
+        let mut root = Node::new(outline, 0, None);
+        root.segments = clip_segments(&root.region, segments.iter().copied(), None, eps);
+        Tree {
+            polygon,
+            frame,
+            eps,
+            nodes: vec![root],
+        }
+    }
+
+    /// The node's outline in world coordinates.
+    pub fn world_outline(&self, node: NodeIndex) -> Vec<DVec3> {
+        self.nodes[node as usize]
+            .region
+            .points
+            .iter()
+            .map(|&p| self.frame.to_world(p))
+            .collect()
+    }
+
+    /// Whether `Subdivide` may split this leaf (area at least `min_area`).
+    pub fn can_split(&self, node: NodeIndex, min_area: f64) -> bool {
+        let n = &self.nodes[node as usize];
+        n.children.is_some() || (!n.unsplittable && n.area >= min_area)
+    }
+
+    /// The paper's `Subdivide` (Figure 2). Returns true when the node has
+    /// children afterwards (already had them, or was split now); false when
+    /// it is below `min_area` or cannot be cut.
+    ///
+    /// With segments (and `mode` [`Subdivision::Discontinuity`]): among the
+    /// segments of the lowest order present (D0 before D1 before D2) the one
+    /// whose line splits the area most evenly is used; the remaining segments
+    /// go to the children, clipped, pieces lying on the cut dropped.
+    /// Without: the longest edge's midpoint is joined to the boundary point
+    /// that halves the area.
+    pub fn subdivide(&mut self, node: NodeIndex, min_area: f64, mode: Subdivision) -> bool {
+        let i = node as usize;
+        if self.nodes[i].children.is_some() {
+            return true;
+        }
+        if self.nodes[i].unsplittable || self.nodes[i].area < min_area {
+            return false;
+        }
+        let eps = self.eps;
+        let region = self.nodes[i].region.clone();
+        let segments = std::mem::take(&mut self.nodes[i].segments);
+        let mut cut: Option<(Line2, ConvexPolygon2, ConvexPolygon2)> = None;
+        if mode == Subdivision::Discontinuity && !segments.is_empty() {
+            cut = best_segment_split(&region, &segments, eps);
+        }
+        if cut.is_none() {
+            cut = equal_split(&region, eps);
+        }
+        let Some((line, left, right)) = cut else {
+            self.nodes[i].segments = segments;
+            self.nodes[i].unsplittable = true;
+            return false;
+        };
+        let (left_segs, right_segs) = if mode == Subdivision::Discontinuity {
+            (
+                clip_segments(&left, segments.iter().copied(), Some(&line), eps),
+                clip_segments(&right, segments.iter().copied(), Some(&line), eps),
+            )
+        } else {
+            (Vec::new(), Vec::new())
+        };
+        let depth = self.nodes[i].depth + 1;
+        let base = self.nodes.len() as NodeIndex;
+        let mut l = Node::new(left, depth, Some(node));
+        l.segments = left_segs;
+        let mut r = Node::new(right, depth, Some(node));
+        r.segments = right_segs;
+        // Children start from the parent's radiosity so the oracle has
+        // bounds before the next solve.
+        for c in [&mut l, &mut r] {
+            c.radiosity = self.nodes[i].radiosity;
+            c.b_min = self.nodes[i].radiosity;
+            c.b_max = self.nodes[i].radiosity;
+        }
+        self.nodes.push(l);
+        self.nodes.push(r);
+        self.nodes[i].children = Some([base, base + 1]);
+        self.nodes[i].cut = Some(line);
+        true
+    }
+
+    /// The leaf holding the local point `p` (ties on a cut go left).
+    pub fn locate(&self, p: DVec2) -> NodeIndex {
+        let mut i: NodeIndex = 0;
+        while let (Some([l, r]), Some(cut)) = (
+            self.nodes[i as usize].children,
+            self.nodes[i as usize].cut,
+        ) {
+            i = if cut.signed_distance(p) >= 0.0 { l } else { r };
+        }
+        i
+    }
+
+    /// The nodes from the root to the leaf holding `p` (ties on a cut go
+    /// left), root first.
+    pub fn path(&self, p: DVec2) -> Vec<NodeIndex> {
+        let mut out = vec![0];
+        let mut i: NodeIndex = 0;
+        while let (Some([l, r]), Some(cut)) = (
+            self.nodes[i as usize].children,
+            self.nodes[i as usize].cut,
+        ) {
+            i = if cut.signed_distance(p) >= 0.0 { l } else { r };
+            out.push(i);
+        }
+        out
+    }
+
+    /// Indices of the leaves, in arena order.
+    pub fn leaves(&self) -> impl Iterator<Item = NodeIndex> + '_ {
+        self.nodes
+            .iter()
+            .enumerate()
+            .filter(|(_, n)| n.is_leaf())
+            .map(|(i, _)| i as NodeIndex)
+    }
+}
+
+/// The best split along a segment line, or `None` when no segment's line
+/// cuts the region into two proper parts.
+fn best_segment_split(
+    region: &ConvexPolygon2,
+    segments: &[Segment],
+    eps: f64,
+) -> Option<(Line2, ConvexPolygon2, ConvexPolygon2)> {
+    let mut orders: Vec<_> = segments.iter().map(|s| s.order).collect();
+    orders.sort();
+    orders.dedup();
+    let total = region.area();
+    for order in orders {
+        let mut best: Option<(f64, Line2, ConvexPolygon2, ConvexPolygon2)> = None;
+        for s in segments.iter().filter(|s| s.order == order) {
+            let Some(line) = Line2::through(s.a, s.b) else {
+                continue;
+            };
+            let (Some(l), Some(r)) = region.split(&line, eps) else {
+                continue;
+            };
+            let balance = l.area().min(r.area()) / total;
+            if best.as_ref().is_none_or(|b| balance > b.0) {
+                best = Some((balance, line, l, r));
+            }
+        }
+        if let Some((_, line, l, r)) = best {
+            return Some((line, l, r));
+        }
+    }
+    None
+}
+
+/// Joins the midpoint of the longest edge to the boundary point that halves
+/// the area.
+fn equal_split(
+    region: &ConvexPolygon2,
+    eps: f64,
+) -> Option<(Line2, ConvexPolygon2, ConvexPolygon2)> {
+    let p = &region.points;
+    let k = p.len();
+    if k < 3 {
+        return None;
+    }
+    let e = (0..k)
+        .max_by(|&a, &b| {
+            let la = (p[(a + 1) % k] - p[a]).length_squared();
+            let lb = (p[(b + 1) % k] - p[b]).length_squared();
+            la.total_cmp(&lb).then(b.cmp(&a))
+        })
+        .unwrap_or(0);
+    let m = 0.5 * (p[e] + p[(e + 1) % k]);
+    let half = 0.5 * region.area();
+    // Sweep the fan (m, p_j, p_j+1) from the edge's end around the boundary.
+    let mut acc = 0.0;
+    let mut q = None;
+    for step in 1..k {
+        let a = p[(e + step) % k];
+        let b = p[(e + step + 1) % k];
+        let t = 0.5 * (a - m).perp_dot(b - m);
+        if acc + t >= half && t > 0.0 {
+            let s = ((half - acc) / t).clamp(0.0, 1.0);
+            q = Some(a + (b - a) * s);
+            break;
+        }
+        acc += t;
+    }
+    let q = q?;
+    let line = Line2::through(m, q)?;
+    let (Some(l), Some(r)) = region.split(&line, eps) else {
+        return None;
+    };
+    Some((line, l, r))
+}
+
+/// Clips segments to `region`, dropping pieces shorter than `eps` and, when
+/// `cut` is given, pieces lying on it.
+fn clip_segments(
+    region: &ConvexPolygon2,
+    segments: impl Iterator<Item = Segment>,
+    cut: Option<&Line2>,
+    eps: f64,
+) -> Vec<Segment> {
+    let mut out = Vec::new();
+    for s in segments {
+        let Some((t0, t1)) = region.clip_segment(s.a, s.b, -eps) else {
+            continue;
+        };
+        let d = s.b - s.a;
+        let (a, b) = (s.a + d * t0, s.a + d * t1);
+        if (b - a).length() <= 10.0 * eps {
+            continue;
+        }
+        if let Some(line) = cut {
+            let tol = 10.0 * eps;
+            if line.signed_distance(a).abs() <= tol && line.signed_distance(b).abs() <= tol {
+                continue;
+            }
+        }
+        // A piece lying along the region's boundary cannot split it.
+        if on_boundary(region, a, b, 10.0 * eps) {
+            continue;
+        }
+        out.push(Segment { a, b, ..s });
+    }
+    out
+}
+
+fn on_boundary(region: &ConvexPolygon2, a: DVec2, b: DVec2, tol: f64) -> bool {
+    let k = region.points.len();
+    (0..k).any(|i| {
+        let Some(line) = Line2::through(region.points[i], region.points[(i + 1) % k]) else {
+            return false;
+        };
+        line.signed_distance(a).abs() <= tol && line.signed_distance(b).abs() <= tol
+    })
+}
