@@ -198,7 +198,10 @@ fn shadow_scene() -> (Scene, DiscontinuitySet) {
 #[test]
 fn same_numbers_for_one_and_two_threads() {
     let (s, d) = shadow_scene();
-    let opts = GlobalOptions::with_accuracy(Accuracy::Low);
+    let opts = GlobalOptions {
+        tolerance: Some(0.002),
+        ..GlobalOptions::with_accuracy(Accuracy::Low)
+    };
     let solve_with = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| run(&s, Some(&d), &opts))
