@@ -30,6 +30,32 @@ pub fn point_polygon(x: DVec3, n: DVec3, vertices: &[DVec3], polygon_normal: DVe
     contour_integral(&rel, n).max(0.0)
 }
 
+/// Signed Lambert contour integral from a differential area at `x` (unit
+/// normal `n`) over one closed ring lying in a plane with front normal
+/// `polygon_normal`: positive when the ring runs counter-clockwise about
+/// that normal, negative when clockwise, horizon clipped, not clamped.
+///
+/// The integral is additive over regions, so the form factor of a planar
+/// region with holes is the sum over its rings with the outer ring
+/// counter-clockwise and the holes clockwise (the local pass's visible part
+/// of a source). A plane that shows its back to `x` gives 0 for every ring.
+pub fn point_polygon_signed_contour(
+    x: DVec3,
+    n: DVec3,
+    ring: &[DVec3],
+    polygon_normal: DVec3,
+) -> f64 {
+    if ring.len() < 3 || (x - ring[0]).dot(polygon_normal) <= 0.0 {
+        return 0.0;
+    }
+    let mut rel: Vec<DVec3> = Vec::with_capacity(ring.len() + 2);
+    clip_to_horizon(ring, x, n, &mut rel);
+    if rel.len() < 3 {
+        return 0.0;
+    }
+    contour_integral(&rel, n)
+}
+
 /// Lambert's sum over a polygon given relative to the point (vertex − x),
 /// ordered counter-clockwise about the polygon's front normal, which faces x.
 fn contour_integral(rel: &[DVec3], n: DVec3) -> f64 {

@@ -1,1 +1,653 @@
-//! Integration tests: local.
+//! Integration tests: local pass (exact point visibility, CDT mesh,
+//! quadratic elements).
+
+use penumbra::formfactor::point_polygon;
+use penumbra::geom::DVec3;
+use penumbra::local::visible_form_factor;
+use penumbra::scene::{Material, Polygon, Scene, Spectrum};
+use std::f64::consts::PI;
+
+// ---------------------------------------------------------------------------
+// Independent references.
+
+/// Howell: element below one corner of a parallel a × b rectangle at
+/// distance c.
+fn howell_parallel(a: f64, b: f64, c: f64) -> f64 {
+    let (x, y) = (a / c, b / c);
+    let sx = (1.0 + x * x).sqrt();
+    let sy = (1.0 + y * y).sqrt();
+    (x / sx * (y / sx).atan() + y / sy * (x / sy).atan()) / (2.0 * PI)
+}
+
+/// Signed corner term: the rectangle [0,a]×[0,b] (a, b of any sign).
+fn corner(a: f64, b: f64, c: f64) -> f64 {
+    if a == 0.0 || b == 0.0 {
+        return 0.0;
+    }
+    a.signum() * b.signum() * howell_parallel(a.abs(), b.abs(), c)
+}
+
+/// Element at the origin facing +z to the axis-aligned rectangle
+/// [x0,x1]×[y0,y1] in the plane z = c, by inclusion–exclusion of Howell
+/// corner rectangles.
+fn howell_rect(x0: f64, x1: f64, y0: f64, y1: f64, c: f64) -> f64 {
+    if x1 <= x0 || y1 <= y0 {
+        return 0.0;
+    }
+    corner(x1, y1, c) - corner(x0, y1, c) - corner(x1, y0, c) + corner(x0, y0, c)
+}
+
+fn source_polygon(points: &[DVec3]) -> Polygon {
+    let mut scene = Scene::new();
+    let ids = scene
+        .add_polygon(points, Material::emitter(Spectrum::ONE))
+        .expect("valid test polygon");
+    scene.polygons[ids[0]].clone()
+}
+
+/// Square [x0,x1]×[y0,y1] at height z, facing down (towards the origin).
+fn ceiling_rect(x0: f64, x1: f64, y0: f64, y1: f64, z: f64) -> Vec<DVec3> {
+    vec![
+        DVec3::new(x0, y0, z),
+        DVec3::new(x0, y1, z),
+        DVec3::new(x1, y1, z),
+        DVec3::new(x1, y0, z),
+    ]
+}
+
+/// Dense midpoint quadrature of ∫ cosθx cosθy V / (π r²) dA over a
+/// parallelogram source `o + s·e1 + t·e2`, with visibility by casting a
+/// segment against every occluder (convex polygons): independent of the
+/// clipping/projection/boolean path under test.
+fn quadrature(
+    x: DVec3,
+    n: DVec3,
+    o: DVec3,
+    e1: DVec3,
+    e2: DVec3,
+    occluders: &[Vec<DVec3>],
+    steps: usize,
+) -> f64 {
+    let ns = e1.cross(e2);
+    let area = ns.length();
+    let ny = ns / area;
+    let da = area / (steps * steps) as f64;
+    let mut sum = 0.0;
+    for i in 0..steps {
+        for j in 0..steps {
+            let s = (i as f64 + 0.5) / steps as f64;
+            let t = (j as f64 + 0.5) / steps as f64;
+            let y = o + e1 * s + e2 * t;
+            let d = y - x;
+            let r2 = d.length_squared();
+            let cx = n.dot(d);
+            let cy = -ny.dot(d);
+            if cx <= 0.0 || cy <= 0.0 {
+                continue;
+            }
+            if occluders.iter().any(|p| segment_hits(x, y, p)) {
+                continue;
+            }
+            sum += cx * cy / (PI * r2 * r2) * da;
+        }
+    }
+    sum
+}
+
+/// Does the open segment x→y cross the convex planar polygon?
+fn segment_hits(x: DVec3, y: DVec3, poly: &[DVec3]) -> bool {
+    let nrm = (poly[1] - poly[0]).cross(poly[2] - poly[0]);
+    let hx = nrm.dot(x - poly[0]);
+    let hy = nrm.dot(y - poly[0]);
+    if (hx > 0.0) == (hy > 0.0) || hx == hy {
+        return false;
+    }
+    let t = hx / (hx - hy);
+    let p = x + (y - x) * t;
+    let k = poly.len();
+    let mut sign = 0.0;
+    for i in 0..k {
+        let a = poly[i];
+        let b = poly[(i + 1) % k];
+        let s = nrm.dot((b - a).cross(p - a));
+        if s != 0.0 {
+            if sign != 0.0 && (s > 0.0) != (sign > 0.0) {
+                return false;
+            }
+            sign = s;
+        }
+    }
+    true
+}
+
+/// A small deterministic generator for the random cases.
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn range(&mut self, a: f64, b: f64) -> f64 {
+        a + (b - a) * self.next()
+    }
+}
+
+// ---------------------------------------------------------------------------
+// visible_form_factor
+
+#[test]
+fn visible_without_occluders_is_point_polygon() {
+    let src = source_polygon(&ceiling_rect(-1.0, 1.5, -0.5, 1.0, 2.0));
+    let x = DVec3::new(0.2, 0.1, 0.0);
+    let n = DVec3::new(0.1, 0.2, 1.0).normalize();
+    let f = visible_form_factor(x, n, &src, &[]);
+    let exact = point_polygon(x, n, &src.vertices, src.normal());
+    assert_eq!(f.unoccluded, exact);
+    assert_eq!(f.visible, exact);
+    assert_eq!(f.visibility(), 1.0);
+}
+
+#[test]
+fn occluder_covering_everything_gives_zero() {
+    let src = source_polygon(&ceiling_rect(-1.0, 1.0, -1.0, 1.0, 2.0));
+    let big = ceiling_rect(-3.0, 3.0, -3.0, 3.0, 1.0);
+    let f = visible_form_factor(DVec3::ZERO, DVec3::Z, &src, &[&big]);
+    assert!(f.unoccluded > 0.1);
+    assert_eq!(f.visible, 0.0);
+    assert_eq!(f.visibility(), 0.0);
+}
+
+#[test]
+fn square_occluder_in_the_shaft_matches_howell() {
+    let c = 2.0;
+    let src = source_polygon(&ceiling_rect(-1.0, 1.0, -1.0, 1.0, c));
+    let whole = howell_rect(-1.0, 1.0, -1.0, 1.0, c);
+    // Occluder at z = 1 projects (×2) onto [-0.6,1.0]×[-0.4,0.8].
+    let occ = ceiling_rect(-0.3, 0.5, -0.2, 0.4, 1.0);
+    let f = visible_form_factor(DVec3::ZERO, DVec3::Z, &src, &[&occ]);
+    let exact = whole - howell_rect(-0.6, 1.0, -0.4, 0.8, c);
+    assert!((f.unoccluded - whole).abs() < 1e-12);
+    assert!((f.visible - exact).abs() < 1e-10, "{} vs {exact}", f.visible);
+    // Sticking out of the shaft: projects onto [0.4,1.8]×[-0.4,0.8], of
+    // which [0.4,1]×[-0.4,0.8] lies on the source.
+    let occ = ceiling_rect(0.2, 0.9, -0.2, 0.4, 1.0);
+    let f = visible_form_factor(DVec3::ZERO, DVec3::Z, &src, &[&occ]);
+    let exact = whole - howell_rect(0.4, 1.0, -0.4, 0.8, c);
+    assert!((f.visible - exact).abs() < 1e-10, "{} vs {exact}", f.visible);
+}
+
+#[test]
+fn hole_in_the_middle_leaves_a_ring() {
+    // A small occluder strictly inside the shaft: the visible part is the
+    // source with a hole (outer ring ccw + hole cw).
+    let c = 3.0;
+    let src = source_polygon(&ceiling_rect(-1.0, 2.0, -1.5, 1.0, c));
+    let occ = ceiling_rect(-0.1, 0.2, -0.3, 0.1, 1.5); // ×2
+    let f = visible_form_factor(DVec3::ZERO, DVec3::Z, &src, &[&occ]);
+    let exact = howell_rect(-1.0, 2.0, -1.5, 1.0, c) - howell_rect(-0.2, 0.4, -0.6, 0.2, c);
+    assert!((f.visible - exact).abs() < 1e-10, "{} vs {exact}", f.visible);
+    assert_eq!(f.blocking, 1);
+}
+
+#[test]
+fn two_overlapping_occluders_use_their_union() {
+    let c = 2.0;
+    let src = source_polygon(&ceiling_rect(-1.0, 1.0, -1.0, 1.0, c));
+    // A projects onto [-0.8,0.4]×[-0.6,0.2], B (at z = 0.5, ×4) onto
+    // [0.0,0.8]×[-0.2,0.6]; they overlap in [0,0.4]×[-0.2,0.2].
+    let a = ceiling_rect(-0.4, 0.2, -0.3, 0.1, 1.0);
+    let b = ceiling_rect(0.0, 0.2, -0.05, 0.15, 0.5);
+    let f = visible_form_factor(DVec3::ZERO, DVec3::Z, &src, &[&a, &b]);
+    let union = howell_rect(-0.8, 0.4, -0.6, 0.2, c) + howell_rect(0.0, 0.8, -0.2, 0.6, c)
+        - howell_rect(0.0, 0.4, -0.2, 0.2, c);
+    let exact = howell_rect(-1.0, 1.0, -1.0, 1.0, c) - union;
+    assert!((f.visible - exact).abs() < 1e-10, "{} vs {exact}", f.visible);
+    // Order and orientation of the occluders do not matter.
+    let mut b_rev = b.clone();
+    b_rev.reverse();
+    let g = visible_form_factor(DVec3::ZERO, DVec3::Z, &src, &[&b_rev, &a]);
+    assert!((g.visible - f.visible).abs() < 1e-13);
+}
+
+#[test]
+fn occluder_partly_behind_the_point() {
+    // A wall in the plane x = 0.5 reaching from below the point (z = -1) to
+    // z = 1.5: seen from the origin it projects onto x' = 1/z ≥ 2/3 of the
+    // source plane z = 2; its part below z = 0 cannot occlude.
+    let c = 2.0;
+    let src = source_polygon(&ceiling_rect(-1.0, 1.0, -1.0, 1.0, c));
+    let wall = vec![
+        DVec3::new(0.5, -5.0, -1.0),
+        DVec3::new(0.5, 5.0, -1.0),
+        DVec3::new(0.5, 5.0, 1.5),
+        DVec3::new(0.5, -5.0, 1.5),
+    ];
+    let f = visible_form_factor(DVec3::ZERO, DVec3::Z, &src, &[&wall]);
+    let exact = howell_rect(-1.0, 2.0 / 3.0, -1.0, 1.0, c);
+    assert!((f.visible - exact).abs() < 1e-10, "{} vs {exact}", f.visible);
+    // Entirely behind the point, or beyond the source: no effect.
+    let behind = ceiling_rect(-3.0, 3.0, -3.0, 3.0, -0.5);
+    let beyond = ceiling_rect(-3.0, 3.0, -3.0, 3.0, 2.5);
+    let g = visible_form_factor(DVec3::ZERO, DVec3::Z, &src, &[&behind, &beyond]);
+    assert_eq!(g.visible, g.unoccluded);
+    assert_eq!(g.blocking, 0);
+}
+
+#[test]
+fn source_below_the_horizon_is_clipped() {
+    // A vertical source straddling the horizon of an upward element, with a
+    // small occluder in front of its upper half: compare with quadrature.
+    let o = DVec3::new(-1.0, 2.0, -1.0);
+    let e1 = DVec3::new(0.0, 0.0, 2.0);
+    let e2 = DVec3::new(2.0, 0.0, 0.0);
+    let verts = vec![o, o + e2, o + e1 + e2, o + e1];
+    let src = source_polygon(&verts);
+    assert!(src.normal().dot(DVec3::Y) < 0.0);
+    let occ = vec![
+        DVec3::new(-0.2, 1.0, 0.1),
+        DVec3::new(0.3, 1.0, 0.1),
+        DVec3::new(0.3, 1.0, 0.6),
+        DVec3::new(-0.2, 1.0, 0.6),
+    ];
+    let f = visible_form_factor(DVec3::ZERO, DVec3::Z, &src, &[&occ]);
+    let q = quadrature(DVec3::ZERO, DVec3::Z, o, e2, e1, &[occ.clone()], 800);
+    assert!((f.visible - q).abs() < 1e-3, "{} vs {q}", f.visible);
+    assert!(f.visible < f.unoccluded);
+}
+
+#[test]
+fn random_configurations_match_ray_quadrature() {
+    let mut rng = Lcg(0x5eed_1234);
+    let mut worst: f64 = 0.0;
+    for case in 0..12 {
+        // Receiver point near the origin, normal tilted from +z.
+        let x = DVec3::new(rng.range(-0.3, 0.3), rng.range(-0.3, 0.3), 0.0);
+        let n = DVec3::new(rng.range(-0.4, 0.4), rng.range(-0.4, 0.4), 1.0).normalize();
+        // Source: a parallelogram around height 2, tilted, facing down.
+        let o = DVec3::new(rng.range(-1.5, -0.5), rng.range(-1.5, -0.5), rng.range(1.8, 2.2));
+        let e1 = DVec3::new(rng.range(1.0, 2.5), rng.range(-0.3, 0.3), rng.range(-0.4, 0.4));
+        let e2 = DVec3::new(rng.range(-0.3, 0.3), rng.range(1.0, 2.5), rng.range(-0.4, 0.4));
+        // Ccw about the downward normal: o, o+e2, o+e1+e2, o+e1.
+        let verts = vec![o, o + e2, o + e1 + e2, o + e1];
+        let src = source_polygon(&verts);
+        assert!(src.normal().z < 0.0);
+        // Occluders: 1–4 random triangles and quads between, some sticking
+        // out of the shaft or crossing the point's plane.
+        let count = 1 + (rng.next() * 4.0) as usize;
+        let mut occs: Vec<Vec<DVec3>> = Vec::new();
+        for _ in 0..count {
+            let c = DVec3::new(rng.range(-0.8, 0.8), rng.range(-0.8, 0.8), rng.range(-0.2, 1.7));
+            let u = DVec3::new(rng.range(-0.6, 0.6), rng.range(-0.6, 0.6), rng.range(-0.5, 0.5));
+            let v = DVec3::new(rng.range(-0.6, 0.6), rng.range(-0.6, 0.6), rng.range(-0.5, 0.5));
+            if rng.next() < 0.5 {
+                occs.push(vec![c, c + u, c + v]);
+            } else {
+                occs.push(vec![c - u - v, c + u - v, c + u + v, c - u + v]);
+            }
+        }
+        let refs: Vec<&[DVec3]> = occs.iter().map(Vec::as_slice).collect();
+        let f = visible_form_factor(x, n, &src, &refs);
+        let q = quadrature(x, n, o, e2, e1, &occs, 700);
+        let u = quadrature(x, n, o, e2, e1, &[], 700);
+        assert!((f.unoccluded - u).abs() < 2e-4, "case {case}: {} vs {u}", f.unoccluded);
+        let err = (f.visible - q).abs();
+        worst = worst.max(err);
+        assert!(err < 1e-3, "case {case}: visible {} vs quadrature {q}", f.visible);
+    }
+    eprintln!("visible_form_factor vs quadrature: worst abs error {worst:.2e}");
+}
+
+// ---------------------------------------------------------------------------
+// build_mesh
+
+use penumbra::geom::{ConvexPolygon2, DVec2};
+use penumbra::local::mesh::{EdgeClass, MeshConstraint, MeshOptions, PolygonMesh, build_mesh};
+use proptest::prelude::*;
+
+fn square(s: f64) -> ConvexPolygon2 {
+    ConvexPolygon2::new(vec![
+        DVec2::new(0.0, 0.0),
+        DVec2::new(s, 0.0),
+        DVec2::new(s, s),
+        DVec2::new(0.0, s),
+    ])
+}
+
+fn pentagon() -> ConvexPolygon2 {
+    ConvexPolygon2::new(
+        (0..5)
+            .map(|i| {
+                let a = 2.0 * PI * i as f64 / 5.0 + 0.3;
+                DVec2::new(3.0 + 2.0 * a.cos(), -1.0 + 1.5 * a.sin())
+            })
+            .collect(),
+    )
+}
+
+fn seg_dist(p: DVec2, a: DVec2, b: DVec2) -> f64 {
+    let d = b - a;
+    let t = ((p - a).dot(d) / d.length_squared()).clamp(0.0, 1.0);
+    (p - (a + d * t)).length()
+}
+
+/// Structural sanity of a mesh: ccw triangles inside the outline, areas
+/// summing to the polygon's, symmetric adjacency, outline edges marked
+/// boundary, locate finding every centroid.
+fn check_mesh(mesh: &PolygonMesh, outline: &ConvexPolygon2) {
+    let tol = 1e-9 * outline.size();
+    assert!(!mesh.is_empty());
+    for t in 0..mesh.len() {
+        assert!(mesh.triangle_area(t) > 0.0, "triangle {t} not ccw");
+        for p in mesh.triangle_points(t) {
+            assert!(outline.contains(p, 10.0 * tol), "vertex {p} outside");
+        }
+        for i in 0..3 {
+            match mesh.neighbors[t][i] {
+                Some(u) => {
+                    let u = u as usize;
+                    assert!(mesh.neighbors[u].contains(&Some(t as u32)));
+                    let j = (0..3).find(|&j| mesh.neighbors[u][j] == Some(t as u32)).unwrap();
+                    assert_eq!(mesh.edge_class[t][i], mesh.edge_class[u][j]);
+                    assert_ne!(mesh.edge_class[t][i], EdgeClass::Boundary);
+                }
+                None => assert_eq!(mesh.edge_class[t][i], EdgeClass::Boundary),
+            }
+        }
+        let [a, b, c] = mesh.triangle_points(t);
+        let (found, bary) = mesh.locate((a + b + c) / 3.0).expect("centroid located");
+        assert_eq!(found, t);
+        assert!(bary.iter().all(|&w| (w - 1.0 / 3.0).abs() < 1e-9));
+    }
+    let rel = (mesh.area() - outline.area()).abs() / outline.area();
+    assert!(rel < 1e-9, "area {} vs {}", mesh.area(), outline.area());
+}
+
+/// Every (clipped) constraint is covered by mesh edges lying on it whose
+/// class is at least as strong (smaller) as the constraint's.
+fn check_constraint_covered(mesh: &PolygonMesh, outline: &ConvexPolygon2, c: &MeshConstraint) {
+    let tol = 1e-7 * outline.size();
+    let Some((t0, t1)) = outline.clip_segment(c.a, c.b, 0.0) else {
+        return;
+    };
+    let a = c.a + (c.b - c.a) * t0;
+    let b = c.a + (c.b - c.a) * t1;
+    let len = (b - a).length();
+    if len < 1e-6 * outline.size() {
+        return;
+    }
+    let dir = (b - a) / len;
+    let mut spans: Vec<(f64, f64)> = Vec::new();
+    for t in 0..mesh.len() {
+        let p = mesh.triangle_points(t);
+        for i in 0..3 {
+            let (u, v) = (p[i], p[(i + 1) % 3]);
+            if seg_dist(u, a, b) <= tol && seg_dist(v, a, b) <= tol {
+                assert!(
+                    mesh.edge_class[t][i] <= c.class,
+                    "edge on a {:?} constraint has class {:?}",
+                    c.class,
+                    mesh.edge_class[t][i]
+                );
+                let (s0, s1) = ((u - a).dot(dir), (v - a).dot(dir));
+                spans.push((s0.min(s1), s0.max(s1)));
+            }
+        }
+    }
+    spans.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let mut reach = 0.0;
+    for (s0, s1) in spans {
+        assert!(s0 <= reach + tol, "gap in constraint {c:?} at {reach}");
+        reach = f64::max(reach, s1);
+    }
+    assert!(reach >= len - tol, "constraint {c:?} covered to {reach} of {len}");
+}
+
+fn d(x: f64, y: f64) -> DVec2 {
+    DVec2::new(x, y)
+}
+
+#[test]
+fn mesh_of_plain_polygon() {
+    let o = pentagon();
+    let m = build_mesh(&o, &[], &[], &MeshOptions::default()).unwrap();
+    check_mesh(&m, &o);
+    assert!(m.stats.refinement_complete);
+}
+
+#[test]
+fn mesh_with_crossing_overlapping_and_near_coincident_constraints() {
+    let o = square(1.0);
+    let cs = vec![
+        MeshConstraint { a: d(0.1, 0.1), b: d(0.9, 0.8), class: EdgeClass::D2 },
+        MeshConstraint { a: d(0.1, 0.9), b: d(0.9, 0.2), class: EdgeClass::D1 },
+        // Overlaps the first one partly, with a lower order.
+        MeshConstraint { a: d(0.3, 0.275), b: d(0.7, 0.625), class: EdgeClass::D0 },
+        // 1e-12 from the second one.
+        MeshConstraint { a: d(0.1, 0.9 + 1e-12), b: d(0.9, 0.2 + 1e-12), class: EdgeClass::D2 },
+        // Crosses the boundary: clipped.
+        MeshConstraint { a: d(-0.5, 0.5), b: d(1.5, 0.5), class: EdgeClass::D2 },
+        // Lies on the boundary.
+        MeshConstraint { a: d(0.2, 0.0), b: d(0.6, 0.0), class: EdgeClass::D0 },
+        // Entirely outside.
+        MeshConstraint { a: d(2.0, 2.0), b: d(3.0, 2.5), class: EdgeClass::D2 },
+        // T-junction a hair away from another constraint.
+        MeshConstraint { a: d(0.5, 0.5 + 1e-13), b: d(0.5, 0.95), class: EdgeClass::D0 },
+    ];
+    let pts = [d(0.25, 0.75), d(0.5, 0.0), d(1.0, 0.3), d(5.0, 5.0)];
+    let m = build_mesh(&o, &cs, &pts, &MeshOptions::default()).unwrap();
+    check_mesh(&m, &o);
+    for c in &cs {
+        check_constraint_covered(&m, &o, c);
+    }
+    assert_eq!(m.stats.discarded_segments, 1);
+    assert_eq!(m.stats.lost_pieces, 0);
+    // The extra points are mesh vertices.
+    for p in &pts[..3] {
+        assert!(m.vertices.iter().any(|v| (*v - *p).length() < 1e-9), "{p}");
+    }
+    // Refinement reached the angle away from the small input angles.
+    let worst = (0..m.len()).map(|t| m.min_angle_deg(t)).fold(180.0, f64::min);
+    eprintln!("mesh: {} triangles, min angle {worst:.1}°", m.len());
+}
+
+#[test]
+fn refinement_reaches_min_angle_without_small_input_angles() {
+    let o = pentagon();
+    let cs = vec![MeshConstraint { a: d(2.0, -1.5), b: d(4.0, -0.5), class: EdgeClass::D1 }];
+    let opts = MeshOptions { min_angle_deg: 25.0, max_area_fraction: 0.01, ..Default::default() };
+    let m = build_mesh(&o, &cs, &[], &opts).unwrap();
+    check_mesh(&m, &o);
+    assert!(m.stats.refinement_complete);
+    assert!(m.len() >= 100, "{} triangles", m.len());
+    let worst = (0..m.len()).map(|t| m.min_angle_deg(t)).fold(180.0, f64::min);
+    assert!(worst >= 25.0 - 1e-6, "min angle {worst}");
+    for t in 0..m.len() {
+        assert!(m.triangle_area(t) <= 0.01 * o.area() * (1.0 + 1e-9));
+    }
+}
+
+#[test]
+fn triangle_budget_is_respected() {
+    let o = square(10.0);
+    let opts = MeshOptions { max_triangles: 200, max_area_fraction: 1e-5, ..Default::default() };
+    let m = build_mesh(&o, &[], &[], &opts).unwrap();
+    check_mesh(&m, &o);
+    assert!(!m.stats.refinement_complete);
+    assert!(m.len() <= 260, "{} triangles", m.len());
+}
+
+#[test]
+fn bad_outline_is_an_error() {
+    let o = ConvexPolygon2::new(vec![d(0.0, 0.0), d(1.0, 0.0), d(2.0, 0.0)]);
+    assert!(build_mesh(&o, &[], &[], &MeshOptions::default()).is_err());
+    let o = ConvexPolygon2::new(vec![d(0.0, 0.0), d(f64::NAN, 0.0), d(2.0, 1.0)]);
+    assert!(build_mesh(&o, &[], &[], &MeshOptions::default()).is_err());
+}
+
+#[test]
+fn locate_outside_is_none() {
+    let o = square(1.0);
+    let m = build_mesh(&o, &[], &[], &MeshOptions::default()).unwrap();
+    assert!(m.locate(d(1.5, 0.5)).is_none());
+    assert!(m.locate(d(f64::NAN, 0.5)).is_none());
+    assert!(m.locate(d(1.0, 1.0)).is_some());
+    assert!(m.locate(d(0.0, 0.37)).is_some());
+}
+
+fn arb_point() -> impl Strategy<Value = DVec2> {
+    (-0.3f64..1.3, -0.3f64..1.3).prop_map(|(x, y)| DVec2::new(x, y))
+}
+
+fn arb_class() -> impl Strategy<Value = EdgeClass> {
+    prop_oneof![Just(EdgeClass::D0), Just(EdgeClass::D1), Just(EdgeClass::D2)]
+}
+
+/// Random segments, plus near-copies of some of them (shifted by ~1e-12,
+/// or a sub-piece of one: near-coincident and overlapping).
+fn arb_constraints() -> impl Strategy<Value = Vec<MeshConstraint>> {
+    let seg = (arb_point(), arb_point(), arb_class())
+        .prop_map(|(a, b, class)| MeshConstraint { a, b, class });
+    (prop::collection::vec(seg, 0..14), prop::collection::vec((0usize..14, 0u8..3, 0.0f64..1.0, arb_class()), 0..6))
+        .prop_map(|(mut v, copies)| {
+            let n = v.len();
+            for (i, kind, t, class) in copies {
+                if n == 0 {
+                    break;
+                }
+                let s = v[i % n];
+                let e = DVec2::new(1e-12, -1e-12);
+                let c = match kind {
+                    0 => MeshConstraint { a: s.a + e, b: s.b - e, class },
+                    1 => MeshConstraint { a: s.a + (s.b - s.a) * (0.5 * t), b: s.b, class },
+                    _ => MeshConstraint { a: s.b + e, b: s.a + (s.b - s.a) * t, class },
+                };
+                v.push(c);
+            }
+            v
+        })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, .. ProptestConfig::default() })]
+
+    #[test]
+    fn random_constraints_are_unions_of_mesh_edges(
+        cs in arb_constraints(),
+        pts in prop::collection::vec(arb_point(), 0..8),
+    ) {
+        let o = square(1.0);
+        let opts = MeshOptions { max_triangles: 3000, ..Default::default() };
+        let m = build_mesh(&o, &cs, &pts, &opts).unwrap();
+        check_mesh(&m, &o);
+        if m.stats.lost_pieces == 0 {
+            for c in &cs {
+                check_constraint_covered(&m, &o, c);
+            }
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Quadratic elements
+
+use penumbra::local::element::{NodeLayout, QuadraticField, SideHint};
+
+fn quad_fn(p: DVec2) -> Spectrum {
+    let (x, y) = (p.x, p.y);
+    Spectrum::new(
+        1.0 + 2.0 * x - y + 0.5 * x * x + x * y - 3.0 * y * y,
+        -0.5 + x * x,
+        0.25 * y - 2.0 * x * y,
+    )
+}
+
+fn close(a: Spectrum, b: Spectrum, tol: f64) -> bool {
+    (0..3).all(|i| (a[i] - b[i]).abs() <= tol)
+}
+
+#[test]
+fn quadratic_is_reproduced_exactly() {
+    let o = pentagon();
+    let cs = vec![MeshConstraint { a: d(2.0, -1.5), b: d(4.0, -0.5), class: EdgeClass::D0 }];
+    let opts = MeshOptions { max_area_fraction: 0.02, ..Default::default() };
+    let m = build_mesh(&o, &cs, &[], &opts).unwrap();
+    let f = QuadraticField::build(&m, |p, _| quad_fn(p));
+    let mut rng = Lcg(7);
+    let (lo, hi) = o.bounds();
+    let mut tested = 0;
+    while tested < 2000 {
+        let p = d(rng.range(lo.x, hi.x), rng.range(lo.y, hi.y));
+        if let Some(v) = f.eval_at(&m, p) {
+            assert!(close(v, quad_fn(p), 1e-11), "{p}: {v:?} vs {:?}", quad_fn(p));
+            tested += 1;
+        }
+    }
+}
+
+#[test]
+fn continuity_across_shared_edges_and_jump_across_d0() {
+    // A D0 line through the middle of the square (x = 0.5), D2 elsewhere.
+    let o = square(1.0);
+    let cs = vec![
+        MeshConstraint { a: d(0.5, 0.0), b: d(0.5, 1.0), class: EdgeClass::D0 },
+        MeshConstraint { a: d(0.0, 0.3), b: d(1.0, 0.6), class: EdgeClass::D2 },
+    ];
+    let opts = MeshOptions { max_area_fraction: 0.01, ..Default::default() };
+    let m = build_mesh(&o, &cs, &[], &opts).unwrap();
+    // A callback discontinuous at x = 0.5 (as a shadow edge would be):
+    // it decides the side from the hint's interior point.
+    let shade = |p: DVec2, h: SideHint| {
+        let q = if h.on_d0 { h.interior } else { p };
+        let base = Spectrum::new(p.x * p.y, 1.0 - p.y * p.y, p.x);
+        if q.x < 0.5 { base } else { base + Spectrum::splat(2.0) }
+    };
+    let f = QuadraticField::build(&m, shade);
+    let layout = NodeLayout::new(&m);
+    assert_eq!(layout, f.layout);
+    let mut d0_edges = 0;
+    for t in 0..m.len() {
+        for i in 0..3 {
+            let Some(u) = m.neighbors[t][i] else { continue };
+            let u = u as usize;
+            let j = (0..3).find(|&j| m.neighbors[u][j] == Some(t as u32)).unwrap();
+            // Points along the shared edge, evaluated from both triangles.
+            let [a, b] = [m.triangles[t][i], m.triangles[t][(i + 1) % 3]];
+            for s in [0.0, 0.21, 0.5, 0.77, 1.0] {
+                let p = m.vertices[a as usize] * (1.0 - s) + m.vertices[b as usize] * s;
+                let bt = m.barycentric(t, p);
+                let bu = m.barycentric(u, p);
+                let vt = f.eval(t, bt);
+                let vu = f.eval(u, bu);
+                if m.edge_class[t][i] == EdgeClass::D0 {
+                    assert!((vt[0] - vu[0]).abs() > 1.9, "no jump across D0");
+                    // Each side reproduces its own (quadratic) branch.
+                    let side_t = m.triangle_points(t).iter().map(|p| p.x).sum::<f64>() / 3.0;
+                    let want = if side_t < 0.5 { 0.0 } else { 2.0 };
+                    let base = p.x * p.y;
+                    assert!((vt[0] - base - want).abs() < 1e-12);
+                } else {
+                    assert!(close(vt, vu, 1e-12), "discontinuous across a {:?} edge", m.edge_class[t][i]);
+                }
+            }
+            if m.edge_class[t][i] == EdgeClass::D0 {
+                d0_edges += 1;
+                assert_ne!(f.layout.element_nodes[t][3 + i], f.layout.element_nodes[u][3 + j]);
+            }
+        }
+    }
+    assert!(d0_edges >= 2, "the D0 line was meshed ({d0_edges} edge sides)");
+}
+
+#[test]
+fn field_is_identical_for_any_thread_count() {
+    let o = pentagon();
+    let m = build_mesh(&o, &[], &[], &MeshOptions { max_area_fraction: 0.01, ..Default::default() }).unwrap();
+    let shade = |p: DVec2, _h: SideHint| Spectrum::splat((p.x * 3.1).sin() * (p.y * 1.7).cos());
+    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let a = one.install(|| QuadraticField::build(&m, shade));
+    let b = QuadraticField::build(&m, shade);
+    assert_eq!(a, b);
+}
