@@ -362,7 +362,8 @@ pub fn convex_pieces(points: &[DVec3]) -> Result<ConvexPieces, SceneError> {
     }
     let nn = newell_normal(&ring);
     let area = 0.5 * nn.length();
-    if !(area > 1e-12 * size * size) {
+    // NaN (overflowing coordinates) counts as degenerate too.
+    if area.is_nan() || area <= 1e-12 * size * size {
         return Err(SceneError::Degenerate);
     }
     let normal = nn / nn.length();

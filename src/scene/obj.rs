@@ -538,7 +538,6 @@ fn tobj_faces(text: &str, path: &Path) -> Result<Vec<Vec<DVec3>>, ObjError> {
         single_index: true,
         ignore_points: true,
         ignore_lines: true,
-        ..Default::default()
     };
     let malformed = |message: String| ObjError::Malformed {
         path: path.to_path_buf(),
