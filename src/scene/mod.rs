@@ -8,7 +8,11 @@
 //! normal (right-hand rule). The builders treat +y as up (as OBJ files and
 //! the Cornell box data do). Polygon ids are dense indices in insertion
 //! order; a face split into k convex pieces takes k consecutive ids, its
-//! first piece keeping the first.
+//! first piece keeping the first. The OBJ importer ([`obj`]) numbers
+//! differently, so that face i of a file is polygon i: split faces keep
+//! their id for the first piece and their other pieces are appended after
+//! all faces; degenerate faces are skipped with a warning and ids count the
+//! kept faces.
 
 mod builders;
 pub mod obj;
