@@ -8,7 +8,11 @@
 //! normal (right-hand rule). The builders treat +y as up (as OBJ files and
 //! the Cornell box data do). Polygon ids are dense indices in insertion
 //! order; a face split into k convex pieces takes k consecutive ids, its
-//! first piece keeping the first.
+//! first piece keeping the first. The OBJ importer ([`obj`]) numbers
+//! differently, so that face i of a file is polygon i: split faces keep
+//! their id for the first piece and their other pieces are appended after
+//! all faces; degenerate faces are skipped with a warning and ids count the
+//! kept faces.
 
 mod builders;
 pub mod library;
@@ -363,7 +367,8 @@ pub fn convex_pieces(points: &[DVec3]) -> Result<ConvexPieces, SceneError> {
     }
     let nn = newell_normal(&ring);
     let area = 0.5 * nn.length();
-    if !(area > 1e-12 * size * size) {
+    // NaN (overflowing coordinates) counts as degenerate too.
+    if area.is_nan() || area <= 1e-12 * size * size {
         return Err(SceneError::Degenerate);
     }
     let normal = nn / nn.length();
