@@ -22,7 +22,10 @@ fn rect(x0: f64, x1: f64, y0: f64, y1: f64, z: f64) -> Vec<DVec3> {
 fn bench_visible(c: &mut Criterion) {
     let mut scene = Scene::new();
     let id = scene
-        .add_polygon(&rect(-1.0, 1.0, -1.0, 1.0, 2.0), Material::emitter(Spectrum::ONE))
+        .add_polygon(
+            &rect(-1.0, 1.0, -1.0, 1.0, 2.0),
+            Material::emitter(Spectrum::ONE),
+        )
         .expect("source")[0];
     let src = scene.polygons[id].clone();
     let mut g = c.benchmark_group("visible_form_factor");
@@ -31,7 +34,13 @@ fn bench_visible(c: &mut Criterion) {
             .map(|i| {
                 let a = i as f64 * 2.399;
                 let (cx, cy) = (0.4 * a.cos(), 0.4 * a.sin());
-                rect(cx - 0.15, cx + 0.2, cy - 0.1, cy + 0.15, 0.7 + 0.05 * i as f64)
+                rect(
+                    cx - 0.15,
+                    cx + 0.2,
+                    cy - 0.1,
+                    cy + 0.15,
+                    0.7 + 0.05 * i as f64,
+                )
             })
             .collect();
         let refs: Vec<&[DVec3]> = occs.iter().map(Vec::as_slice).collect();

@@ -82,7 +82,11 @@ where
             })
             .collect();
         calls += mesh.len();
-        control.progress("local refine", round as u64, Some(options.max_rounds as u64));
+        control.progress(
+            "local refine",
+            round as u64,
+            Some(options.max_rounds as u64),
+        );
         let full = mesh.len() >= options.mesh.max_triangles;
         if bad.is_empty() || round >= options.max_rounds || full {
             return Ok(Adapted {

@@ -15,8 +15,7 @@
 use crate::disc::{Order, Segment};
 use crate::geom::{ConvexPolygon2, DVec2, orient2d};
 use spade::{
-    AngleLimit, ConstrainedDelaunayTriangulation, HasPosition, Point2, RefinementParameters,
-    Triangulation,
+    AngleLimit, ConstrainedDelaunayTriangulation, Point2, RefinementParameters, Triangulation,
 };
 use std::collections::HashMap;
 use std::panic::{AssertUnwindSafe, catch_unwind};
@@ -199,7 +198,9 @@ impl PolygonMesh {
 
     /// Total area of the triangles.
     pub fn area(&self) -> f64 {
-        (0..self.triangles.len()).map(|t| self.triangle_area(t)).sum()
+        (0..self.triangles.len())
+            .map(|t| self.triangle_area(t))
+            .sum()
     }
 
     /// Number of triangles.
@@ -387,8 +388,8 @@ pub fn build_mesh(
         }
         match outline.clip_segment(c.a, c.b, tol) {
             Some((t0, t1)) => {
-                let a = c.a + (c.b - c.a) * t0;
-                let b = c.a + (c.b - c.a) * t1;
+                let a = snap_to_outline(outline, c.a + (c.b - c.a) * t0, tol);
+                let b = snap_to_outline(outline, c.a + (c.b - c.a) * t1, tol);
                 if (b - a).length() > tol {
                     segs.push((a, b, class));
                 } else {
@@ -402,6 +403,7 @@ pub fn build_mesh(
         .iter()
         .copied()
         .filter(|p| p.is_finite() && outline.contains(*p, tol))
+        .map(|p| snap_to_outline(outline, p, tol))
         .collect();
 
     // 2. Merge near-collinear overlapping segments.
@@ -457,7 +459,9 @@ pub fn build_mesh(
         });
         let c = (pos[0] + pos[1] + pos[2]) / 3.0;
         let a2 = (pos[1] - pos[0]).perp_dot(pos[2] - pos[0]);
-        if !(a2 > 0.0) || !outline.contains(c, tol) {
+        // Slivers between the outline and a vertex a rounding error outside
+        // it are not part of the polygon.
+        if !(a2 > 0.0) || !outline.contains(c, 0.0) {
             continue;
         }
         let edges = face.adjacent_edges();
@@ -594,7 +598,12 @@ impl<'a> Classifier<'a> {
             let d = dist_point_segment(a, pa, pb)
                 .max(dist_point_segment(b, pa, pb))
                 .max(dist_point_segment(m, pa, pb));
-            if d <= self.tol {
+            // Parallel too: a rounding-sized edge next to the outline is
+            // not an outline edge.
+            let e = b - a;
+            let f = pb - pa;
+            let parallel = e.perp_dot(f).abs() <= 1e-6 * e.length() * f.length();
+            if d <= self.tol && parallel {
                 within = Some(within.map_or(p.class, |c| c.min(p.class)));
             } else if nearest.is_none_or(|(nd, _)| d < nd) {
                 nearest = Some((d, p.class));
@@ -604,6 +613,36 @@ impl<'a> Classifier<'a> {
         // the nearest piece names the class.
         within.or(nearest.map(|n| n.1)).unwrap_or(EdgeClass::D2)
     }
+}
+
+/// Moves a point that lies outside the convex outline, or within `tol`
+/// inside it, onto the nearest outline vertex or edge.
+fn snap_to_outline(outline: &ConvexPolygon2, p: DVec2, tol: f64) -> DVec2 {
+    let k = outline.points.len();
+    let mut best: Option<(f64, DVec2)> = None;
+    for i in 0..k {
+        let a = outline.points[i];
+        if (p - a).length() <= tol {
+            return a;
+        }
+        let b = outline.points[(i + 1) % k];
+        let e = b - a;
+        let len2 = e.length_squared();
+        if len2 == 0.0 {
+            continue;
+        }
+        // Signed distance inside (the left of a ccw edge).
+        let h = e.perp_dot(p - a) / len2.sqrt();
+        if h <= tol {
+            let t = ((p - a).dot(e) / len2).clamp(0.0, 1.0);
+            let q = a + e * t;
+            let dq = (p - q).length();
+            if best.is_none_or(|(d, _)| dq < d) {
+                best = Some((dq, q));
+            }
+        }
+    }
+    best.map_or(p, |(_, q)| q)
 }
 
 fn dist_point_segment(p: DVec2, a: DVec2, b: DVec2) -> f64 {
@@ -618,7 +657,9 @@ fn dist_point_segment(p: DVec2, a: DVec2, b: DVec2) -> f64 {
 }
 
 /// Merges groups of near-collinear overlapping segments into disjoint
-/// collinear pieces, each labelled with the smallest class covering it.
+/// collinear pieces, each labelled with the smallest class covering it;
+/// every member's ends stay piece ends (so each input segment remains a
+/// union of mesh edges).
 fn merge_collinear(
     segs: Vec<(DVec2, DVec2, EdgeClass)>,
     tol: f64,
@@ -682,13 +723,16 @@ fn merge_collinear(
             out.push(segs[members[0]]);
             continue;
         }
-        // Reference line: the longest member.
+        // Reference line: the outline edge if there is one (so the merged
+        // pieces lie exactly on the outline), else the longest member.
         let &li = members
             .iter()
-            .max_by(|&&i, &&j| {
+            .min_by(|&&i, &&j| {
                 let li = (segs[i].1 - segs[i].0).length();
                 let lj = (segs[j].1 - segs[j].0).length();
-                li.total_cmp(&lj)
+                (segs[i].2 != EdgeClass::Boundary)
+                    .cmp(&(segs[j].2 != EdgeClass::Boundary))
+                    .then(lj.total_cmp(&li))
             })
             .unwrap_or(&members[0]);
         let (o, e, _) = segs[li];
@@ -714,7 +758,6 @@ fn merge_collinear(
                 .map(|s| s.2)
                 .min();
             match (class, prev) {
-                (Some(c), Some((p0, _, pc))) if pc == c => prev = Some((p0, w[1], c)),
                 (Some(c), p) => {
                     if let Some(p) = p {
                         out.push((o + dir * p.0, o + dir * p.1, p.2));
@@ -755,7 +798,10 @@ impl Pool {
     }
 
     fn key(&self, p: DVec2) -> (i64, i64) {
-        ((p.x * self.inv).floor() as i64, (p.y * self.inv).floor() as i64)
+        (
+            (p.x * self.inv).floor() as i64,
+            (p.y * self.inv).floor() as i64,
+        )
     }
 
     fn add(&mut self, p: DVec2) -> usize {
@@ -788,10 +834,7 @@ fn arrange(
 ) -> (Vec<DVec2>, Vec<Piece>) {
     let n = segs.len();
     // Cut points per segment, as (parameter, point).
-    let mut cuts: Vec<Vec<(f64, DVec2)>> = segs
-        .iter()
-        .map(|_| Vec::new())
-        .collect();
+    let mut cuts: Vec<Vec<(f64, DVec2)>> = segs.iter().map(|_| Vec::new()).collect();
     let boxes: Vec<(DVec2, DVec2)> = segs
         .iter()
         .map(|&(a, b, _)| (a.min(b) - DVec2::splat(tol), a.max(b) + DVec2::splat(tol)))

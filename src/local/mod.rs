@@ -16,5 +16,7 @@ pub mod visible;
 
 pub use adapt::{AdaptOptions, Adapted, refine_adaptive};
 pub use element::{QuadraticField, SideHint};
-pub use mesh::{EdgeClass, MeshConstraint, MeshError, MeshOptions, MeshStats, PolygonMesh, build_mesh};
+pub use mesh::{
+    EdgeClass, MeshConstraint, MeshError, MeshOptions, MeshStats, PolygonMesh, build_mesh,
+};
 pub use visible::{VisibleFormFactor, visible_form_factor};
