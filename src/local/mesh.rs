@@ -352,7 +352,8 @@ pub fn build_mesh(
     let poly_area = outline.area();
     if outline.points.len() < 3
         || !outline.points.iter().all(|p| p.is_finite())
-        || !(poly_area > 0.0)
+        || poly_area.is_nan()
+        || poly_area <= 0.0
     {
         return Err(MeshError::BadOutline(format!(
             "{} vertices, area {poly_area}",
@@ -461,7 +462,7 @@ pub fn build_mesh(
         let a2 = (pos[1] - pos[0]).perp_dot(pos[2] - pos[0]);
         // Slivers between the outline and a vertex a rounding error outside
         // it are not part of the polygon.
-        if !(a2 > 0.0) || !outline.contains(c, 0.0) {
+        if a2.is_nan() || a2 <= 0.0 || !outline.contains(c, 0.0) {
             continue;
         }
         let edges = face.adjacent_edges();
