@@ -40,8 +40,12 @@ pub fn to_number(v: &Dynamic) -> Option<f64> {
 
 /// A number for `what`, with an error naming it.
 pub fn number(v: &Dynamic, what: &str) -> RhaiResult<f64> {
-    to_number(v)
-        .ok_or_else(|| runtime_error(format!("expected a number for `{what}`, got {}", type_of(v))))
+    to_number(v).ok_or_else(|| {
+        runtime_error(format!(
+            "expected a number for `{what}`, got {}",
+            type_of(v)
+        ))
+    })
 }
 
 fn triple(v: &Dynamic) -> Option<[f64; 3]> {
@@ -104,8 +108,11 @@ pub fn color_to_array(c: Spectrum) -> Array {
 
 /// A non-negative integer id for `what`, or an error.
 pub fn to_index(v: i64, what: &str) -> RhaiResult<usize> {
-    usize::try_from(v)
-        .map_err(|_| runtime_error(format!("expected a non-negative integer for `{what}`, got {v}")))
+    usize::try_from(v).map_err(|_| {
+        runtime_error(format!(
+            "expected a non-negative integer for `{what}`, got {v}"
+        ))
+    })
 }
 
 /// A short description of a value: its type, and its length for arrays.

@@ -88,13 +88,21 @@ impl ScriptError {
             line,
             column: pos.position(),
             message,
-            source_line: line.and_then(|l| source.lines().nth(l - 1)).map(str::to_string),
+            source_line: line
+                .and_then(|l| source.lines().nth(l - 1))
+                .map(str::to_string),
         }
     }
 
     /// A parse error of `source` (named `file`).
     pub fn from_parse(file: &str, source: &str, e: &ParseError) -> ScriptError {
-        ScriptError::located(ErrorKind::Parse, file, source, e.position(), e.err_type().to_string())
+        ScriptError::located(
+            ErrorKind::Parse,
+            file,
+            source,
+            e.position(),
+            e.err_type().to_string(),
+        )
     }
 
     /// A runtime error of `source` (named `file`). The position is the

@@ -97,15 +97,15 @@ impl ScriptContext {
     }
 
     fn roots(&self, write: bool) -> Vec<PathBuf> {
-        let mut roots = vec![self.script_dir().to_path_buf(), self.out_dir().to_path_buf()];
+        let mut roots = vec![
+            self.script_dir().to_path_buf(),
+            self.out_dir().to_path_buf(),
+        ];
         roots.extend(self.inner.allow_write.iter().cloned());
         if !write {
             roots.extend(self.inner.allow_read.iter().cloned());
         }
-        roots
-            .iter()
-            .filter_map(|r| canonicalish(r).ok())
-            .collect()
+        roots.iter().filter_map(|r| canonicalish(r).ok()).collect()
     }
 
     fn confine(&self, path: &str, write: bool) -> Result<PathBuf, FileError> {
@@ -119,7 +119,11 @@ impl ScriptContext {
         let resolved = canonicalish(&self.absolute(path)).map_err(refused)?;
         let roots = self.roots(write);
         if !roots.iter().any(|r| resolved.starts_with(r)) {
-            let flag = if write { "--allow-write" } else { "--allow-read" };
+            let flag = if write {
+                "--allow-write"
+            } else {
+                "--allow-read"
+            };
             return Err(refused(format!(
                 "it resolves to {}, outside the allowed folders ({}); allow it with {flag} DIR",
                 resolved.display(),
@@ -352,13 +356,16 @@ pub fn register(engine: &mut Engine, ctx: &ScriptContext) {
         });
     let c = ctx.clone();
     FuncRegistration::new("read_csv")
-        .with_comments(["/// Reads a CSV file as an array of rows, header first; numeric cells become numbers."])
+        .with_comments([
+            "/// Reads a CSV file as an array of rows, header first; numeric cells become numbers.",
+        ])
         .with_params_info(["path: &str", "Array"])
         .register_into_engine(engine, move |path: &str| -> RhaiResult<Array> {
             let bytes = c.read_file(path).map_err(|e| file_err("read_csv", e))?;
             let text = String::from_utf8(bytes)
                 .map_err(|_| runtime_error(format!("read_csv: `{path}` is not UTF-8 text")))?;
-            let rows = parse_csv(&text).map_err(|e| runtime_error(format!("read_csv: `{path}`: {e}")))?;
+            let rows =
+                parse_csv(&text).map_err(|e| runtime_error(format!("read_csv: `{path}`: {e}")))?;
             Ok(rows
                 .into_iter()
                 .enumerate()
@@ -376,11 +383,14 @@ pub fn register(engine: &mut Engine, ctx: &ScriptContext) {
     FuncRegistration::new("write_text")
         .with_comments(["/// Writes a string to a file (atomically). Returns the path written."])
         .with_params_info(["path: &str", "text: &str", "String"])
-        .register_into_engine(engine, move |path: &str, text: &str| -> RhaiResult<String> {
-            c.write_file(path, text.as_bytes())
-                .map(|p| p.display().to_string())
-                .map_err(|e| file_err("write_text", e))
-        });
+        .register_into_engine(
+            engine,
+            move |path: &str, text: &str| -> RhaiResult<String> {
+                c.write_file(path, text.as_bytes())
+                    .map(|p| p.display().to_string())
+                    .map_err(|e| file_err("write_text", e))
+            },
+        );
     let c = ctx.clone();
     FuncRegistration::new("read_text")
         .with_comments(["/// Reads a whole text file."])
@@ -392,9 +402,13 @@ pub fn register(engine: &mut Engine, ctx: &ScriptContext) {
         });
     let c = ctx.clone();
     FuncRegistration::new("file_exists")
-        .with_comments(["/// True when a readable file exists at the path (inside the allowed folders)."])
+        .with_comments([
+            "/// True when a readable file exists at the path (inside the allowed folders).",
+        ])
         .with_params_info(["path: &str", "bool"])
-        .register_into_engine(engine, move |path: &str| -> bool { c.resolve_read(path).is_ok() });
+        .register_into_engine(engine, move |path: &str| -> bool {
+            c.resolve_read(path).is_ok()
+        });
     let c = ctx.clone();
     FuncRegistration::new("out_path")
         .with_comments(["/// The path of `name` inside the output folder (`out/` by default): `img.save(out_path(\"room.png\"))`."])

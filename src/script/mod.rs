@@ -314,8 +314,8 @@ pub fn run_source(
 /// given) with `args`.
 pub fn run_file(path: &Path, settings: Settings, args: &[String]) -> Result<Dynamic, ScriptError> {
     let name = path.display().to_string();
-    let source =
-        std::fs::read_to_string(path).map_err(|e| ScriptError::io(&name, format!("cannot read the script: {e}")))?;
+    let source = std::fs::read_to_string(path)
+        .map_err(|e| ScriptError::io(&name, format!("cannot read the script: {e}")))?;
     let ctx = ScriptContext::for_script(path, settings)
         .map_err(|e| ScriptError::io(&name, e.to_string()))?;
     run_source(&ctx, &name, &source, args)
@@ -324,8 +324,8 @@ pub fn run_file(path: &Path, settings: Settings, args: &[String]) -> Result<Dyna
 /// Parses the script file `path` without running it.
 pub fn check_file(path: &Path, settings: Settings) -> Result<(), ScriptError> {
     let name = path.display().to_string();
-    let source =
-        std::fs::read_to_string(path).map_err(|e| ScriptError::io(&name, format!("cannot read the script: {e}")))?;
+    let source = std::fs::read_to_string(path)
+        .map_err(|e| ScriptError::io(&name, format!("cannot read the script: {e}")))?;
     let ctx = ScriptContext::for_script(path, settings)
         .map_err(|e| ScriptError::io(&name, e.to_string()))?;
     let engine = create_engine(&ctx);

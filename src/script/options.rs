@@ -9,7 +9,7 @@
 //! let acc = o.choice("accuracy", &["low", "medium", "high"])?;
 //! ```
 
-use super::convert::{RhaiResult, runtime_error, to_color, to_point, to_number, type_of};
+use super::convert::{RhaiResult, runtime_error, to_color, to_number, to_point, type_of};
 use crate::geom::DVec3;
 use crate::scene::Spectrum;
 use rhai::{Array, Dynamic, Map};

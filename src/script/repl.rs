@@ -7,15 +7,17 @@
 //! input while brackets are open) and from plain stdin lines otherwise
 //! (pipes, tests).
 
-use super::{ScriptContext, ScriptError, compile, create_engine, error::ErrorKind, scope_with_args};
+use super::{
+    ScriptContext, ScriptError, compile, create_engine, error::ErrorKind, scope_with_args,
+};
 use rhai::{AST, Dynamic, Engine, Position, Scope};
 use rustyline::completion::{Completer, Pair};
 use rustyline::error::ReadlineError;
 use rustyline::validate::{ValidationContext, ValidationResult, Validator};
 use rustyline::{Context, Editor, Helper, Highlighter, Hinter};
 use std::io::{BufRead, IsTerminal};
-use std::sync::{Arc, Mutex};
 use std::sync::atomic::Ordering;
+use std::sync::{Arc, Mutex};
 
 /// Rhai keywords offered by completion.
 const KEYWORDS: &[&str] = &[
@@ -276,7 +278,11 @@ impl Session {
                 .iter()
                 .filter_map(|s| s.split('(').next())
                 .map(|s| s.trim().to_string())
-                .filter(|s| s.chars().next().is_some_and(|c| c.is_alphabetic() || c == '_'))
+                .filter(|s| {
+                    s.chars()
+                        .next()
+                        .is_some_and(|c| c.is_alphabetic() || c == '_')
+                })
                 .filter(|s| !s.starts_with("get$") && !s.starts_with("set$")),
         );
         names.extend(self.scope.iter_raw().map(|(n, _, _)| n.to_string()));
@@ -306,7 +312,10 @@ impl Session {
             Ok(ast) => {
                 let merged = self.functions.merge(&ast);
                 self.functions = self.functions.merge(&ast.clone_functions_only());
-                match self.engine.eval_ast_with_scope::<Dynamic>(&mut self.scope, &merged) {
+                match self
+                    .engine
+                    .eval_ast_with_scope::<Dynamic>(&mut self.scope, &merged)
+                {
                     Ok(v) if v.is_unit() => Outcome::Nothing,
                     Ok(v) => Outcome::Value(self.format_value(v)),
                     Err(e) => {
@@ -417,7 +426,10 @@ impl Session {
             if shown.len() > 60 {
                 shown = format!("{}…", shown.chars().take(60).collect::<String>());
             }
-            out.push_str(&format!("  {kind} {name}: {} = {shown}\n", value.type_name()));
+            out.push_str(&format!(
+                "  {kind} {name}: {} = {shown}\n",
+                value.type_name()
+            ));
         }
         if out.is_empty() {
             out.push_str("  (no variables)");
@@ -458,7 +470,10 @@ fn collect_docs(engine: &Engine) -> Vec<FnDoc> {
         };
         let get = |k: &str| f.get(k).map(|v| v.to_string()).unwrap_or_default();
         let name = get("name");
-        if name.starts_with("get$") || name.starts_with("set$") || !name.starts_with(char::is_alphabetic) {
+        if name.starts_with("get$")
+            || name.starts_with("set$")
+            || !name.starts_with(char::is_alphabetic)
+        {
             return;
         }
         let doc = f
@@ -481,16 +496,25 @@ fn collect_docs(engine: &Engine) -> Vec<FnDoc> {
             doc,
         });
     };
-    if let Some(fs) = map.get("functions").and_then(|f| f.read_lock::<rhai::Array>().map(|a| a.clone())) {
+    if let Some(fs) = map
+        .get("functions")
+        .and_then(|f| f.read_lock::<rhai::Array>().map(|a| a.clone()))
+    {
         for f in &fs {
             add(f, "");
         }
     }
-    if let Some(mods) = map.get("modules").and_then(|m| m.read_lock::<rhai::Map>().map(|m| m.clone())) {
+    if let Some(mods) = map
+        .get("modules")
+        .and_then(|m| m.read_lock::<rhai::Map>().map(|m| m.clone()))
+    {
         for (alias, m) in mods {
             let fs = m
                 .read_lock::<rhai::Map>()
-                .and_then(|m| m.get("functions").and_then(|f| f.read_lock::<rhai::Array>().map(|a| a.clone())))
+                .and_then(|m| {
+                    m.get("functions")
+                        .and_then(|f| f.read_lock::<rhai::Array>().map(|a| a.clone()))
+                })
                 .unwrap_or_default();
             for f in &fs {
                 add(f, &format!("{alias}::"));
@@ -540,7 +564,10 @@ pub fn run(ctx: ScriptContext) -> std::io::Result<()> {
     if let Some(h) = &history {
         let _ = editor.load_history(h);
     }
-    println!("penumbra {} — :help lists functions, :quit leaves", env!("CARGO_PKG_VERSION"));
+    println!(
+        "penumbra {} — :help lists functions, :quit leaves",
+        env!("CARGO_PKG_VERSION")
+    );
     loop {
         match editor.readline("penumbra> ") {
             Ok(line) => {
@@ -634,10 +661,15 @@ mod tests {
         assert_eq!(s.eval("let a = twice(21);"), Outcome::Nothing);
         assert_eq!(s.eval("a"), Outcome::Value("42".into()));
         let e = s.eval("a + nope");
-        assert!(matches!(&e, Outcome::Error(m) if m.contains("nope")), "{e:?}");
+        assert!(
+            matches!(&e, Outcome::Error(m) if m.contains("nope")),
+            "{e:?}"
+        );
         assert_eq!(s.eval("twice(a)"), Outcome::Value("84".into()));
-        assert_eq!(s.eval("let s = scene(); s.add_box([0,0,0],[1,1,1], diffuse(0.5)); s"),
-            Outcome::Value("scene(6 polygons, 0 emitters)".into()));
+        assert_eq!(
+            s.eval("let s = scene(); s.add_box([0,0,0],[1,1,1], diffuse(0.5)); s"),
+            Outcome::Value("scene(6 polygons, 0 emitters)".into())
+        );
         assert_eq!(s.eval(":quit"), Outcome::Quit);
     }
 
@@ -645,12 +677,21 @@ mod tests {
     fn imports_persist_and_help_lists_docs() {
         let mut s = session();
         assert_eq!(s.eval("import \"testing\" as t;"), Outcome::Nothing);
-        assert_eq!(s.eval("t::assert_near(1.0, 1.05, 0.1, \"x\"); 1"), Outcome::Value("1".into()));
-        let Outcome::Text(h) = s.eval(":help") else { panic!() };
+        assert_eq!(
+            s.eval("t::assert_near(1.0, 1.05, 0.1, \"x\"); 1"),
+            Outcome::Value("1".into())
+        );
+        let Outcome::Text(h) = s.eval(":help") else {
+            panic!()
+        };
         assert!(h.contains("add_box") && h.contains("outward"), "{h}");
-        let Outcome::Text(h) = s.eval(":help material") else { panic!() };
+        let Outcome::Text(h) = s.eval(":help material") else {
+            panic!()
+        };
         assert!(h.contains("reflectance"), "{h}");
-        let Outcome::Text(v) = s.eval(":vars") else { panic!() };
+        let Outcome::Text(v) = s.eval(":vars") else {
+            panic!()
+        };
         assert!(v.contains("ARGS"), "{v}");
         assert!(matches!(s.eval(":bogus"), Outcome::Error(_)));
     }

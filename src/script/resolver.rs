@@ -4,9 +4,7 @@
 //! binary, so `import "shapes"` works from anywhere.
 
 use super::ScriptContext;
-use rhai::{
-    Engine, EvalAltResult, Module, ModuleResolver, Position, Scope,
-};
+use rhai::{Engine, EvalAltResult, Module, ModuleResolver, Position, Scope};
 use std::collections::HashMap;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
@@ -72,9 +70,13 @@ impl ModuleResolver for Resolver {
         path: &str,
         pos: Position,
     ) -> Result<SharedModule, Box<EvalAltResult>> {
-        let in_module = |e: Box<EvalAltResult>| Box::new(EvalAltResult::ErrorInModule(path.into(), e, pos));
+        let in_module =
+            |e: Box<EvalAltResult>| Box::new(EvalAltResult::ErrorInModule(path.into(), e, pos));
         let refuse = |m: String| {
-            in_module(Box::new(EvalAltResult::ErrorRuntime(m.into(), Position::NONE)))
+            in_module(Box::new(EvalAltResult::ErrorRuntime(
+                m.into(),
+                Position::NONE,
+            )))
         };
         let (key, source) = match self.local_file(path).map_err(refuse)? {
             Some(file) => {
@@ -92,14 +94,18 @@ impl ModuleResolver for Resolver {
                 }
             },
         };
-        if let Some(m) = self.cache.lock().unwrap_or_else(|e| e.into_inner()).get(&key) {
+        if let Some(m) = self
+            .cache
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .get(&key)
+        {
             return Ok(m.clone());
         }
         let mut ast = engine.compile(&source).map_err(|e| in_module(e.into()))?;
         ast.set_source(key.as_str());
-        let module: SharedModule = Arc::new(
-            Module::eval_ast_as_new(Scope::new(), &ast, engine).map_err(in_module)?,
-        );
+        let module: SharedModule =
+            Arc::new(Module::eval_ast_as_new(Scope::new(), &ast, engine).map_err(in_module)?);
         self.cache
             .lock()
             .unwrap_or_else(|e| e.into_inner())

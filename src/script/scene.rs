@@ -96,8 +96,14 @@ fn polygon_info(s: &Scene, id: usize) -> RhaiResult<Map> {
                 .collect(),
         ),
     );
-    m.insert("normal".into(), Dynamic::from_array(point_to_array(p.normal())));
-    m.insert("centroid".into(), Dynamic::from_array(point_to_array(p.centroid)));
+    m.insert(
+        "normal".into(),
+        Dynamic::from_array(point_to_array(p.normal())),
+    );
+    m.insert(
+        "centroid".into(),
+        Dynamic::from_array(point_to_array(p.centroid)),
+    );
     m.insert("area".into(), Dynamic::from_float(p.area));
     m.insert(
         "reflectance".into(),
@@ -203,7 +209,9 @@ fn register_vec3(engine: &mut Engine) {
 fn register_material(engine: &mut Engine) {
     engine
         .register_type_with_name::<Material>("Material")
-        .register_get("reflectance", |m: &mut Material| color_to_array(m.reflectance))
+        .register_get("reflectance", |m: &mut Material| {
+            color_to_array(m.reflectance)
+        })
         .register_get("emission", |m: &mut Material| color_to_array(m.emission))
         .register_fn("to_string", |m: &mut Material| {
             format!(
@@ -217,7 +225,9 @@ fn register_material(engine: &mut Engine) {
         .with_params_info(["options: Map", "Material"])
         .register_into_engine(engine, |map: Map| material_from_map(map, "material"));
     FuncRegistration::new("diffuse")
-        .with_comments(["/// A non-emitting material of reflectance `[r, g, b]` (or a grey number)."])
+        .with_comments([
+            "/// A non-emitting material of reflectance `[r, g, b]` (or a grey number).",
+        ])
         .with_params_info(["reflectance", "Material"])
         .register_into_engine(engine, |r: Dynamic| -> RhaiResult<Material> {
             let m = Material::diffuse(to_color(&r, "reflectance")?);
@@ -237,10 +247,16 @@ fn register_material(engine: &mut Engine) {
 fn register_scene(engine: &mut Engine, ctx: &ScriptContext) {
     engine
         .register_type_with_name::<SceneHandle>("Scene")
-        .register_fn("to_string", |s: &mut SceneHandle| scene_summary(&s.snapshot()))
-        .register_fn("to_debug", |s: &mut SceneHandle| scene_summary(&s.snapshot()));
+        .register_fn("to_string", |s: &mut SceneHandle| {
+            scene_summary(&s.snapshot())
+        })
+        .register_fn("to_debug", |s: &mut SceneHandle| {
+            scene_summary(&s.snapshot())
+        });
     FuncRegistration::new("scene")
-        .with_comments(["/// An empty scene. Scenes are shared handles: `let t = s;` names the same scene."])
+        .with_comments([
+            "/// An empty scene. Scenes are shared handles: `let t = s;` names the same scene.",
+        ])
         .with_params_info(["Scene"])
         .register_into_engine(engine, SceneHandle::default);
     let c = ctx.clone();
@@ -266,34 +282,74 @@ fn register_scene(engine: &mut Engine, ctx: &ScriptContext) {
             Ok(ids[0] as i64)
         });
     FuncRegistration::new("add_face")
-        .with_comments(["/// Like `add_polygon`, but returns the ids of every convex piece the face became."])
+        .with_comments([
+            "/// Like `add_polygon`, but returns the ids of every convex piece the face became.",
+        ])
         .with_params_info(["points: Array", "mat: Material", "Array"])
-        .register_into_engine(engine, |s: &mut SceneHandle, pts: Dynamic, mat: Dynamic| -> RhaiResult<Array> {
-            let pts = to_points(&pts, "points")?;
-            let m = to_material(&mat, "add_face")?;
-            s.modify(|sc| sc.add_polygon(&pts, m)).map(ids).map_err(|e| scene_err("add_face", e))
-        });
+        .register_into_engine(
+            engine,
+            |s: &mut SceneHandle, pts: Dynamic, mat: Dynamic| -> RhaiResult<Array> {
+                let pts = to_points(&pts, "points")?;
+                let m = to_material(&mat, "add_face")?;
+                s.modify(|sc| sc.add_polygon(&pts, m))
+                    .map(ids)
+                    .map_err(|e| scene_err("add_face", e))
+            },
+        );
     FuncRegistration::new("add_quad")
-        .with_comments(["/// Adds the parallelogram o, o+u, o+u+v, o+v (front = u × v); returns its id."])
+        .with_comments([
+            "/// Adds the parallelogram o, o+u, o+u+v, o+v (front = u × v); returns its id.",
+        ])
         .with_params_info(["origin", "edge_u", "edge_v", "mat: Material", "i64"])
-        .register_into_engine(engine, |s: &mut SceneHandle, o: Dynamic, u: Dynamic, v: Dynamic, mat: Dynamic| -> RhaiResult<i64> {
-            let (o, u, v) = (to_point(&o, "origin")?, to_point(&u, "edge_u")?, to_point(&v, "edge_v")?);
-            let m = to_material(&mat, "add_quad")?;
-            s.modify(|sc| sc.add_quad(o, u, v, m)).map(|i| i as i64).map_err(|e| scene_err("add_quad", e))
-        });
+        .register_into_engine(
+            engine,
+            |s: &mut SceneHandle,
+             o: Dynamic,
+             u: Dynamic,
+             v: Dynamic,
+             mat: Dynamic|
+             -> RhaiResult<i64> {
+                let (o, u, v) = (
+                    to_point(&o, "origin")?,
+                    to_point(&u, "edge_u")?,
+                    to_point(&v, "edge_v")?,
+                );
+                let m = to_material(&mat, "add_quad")?;
+                s.modify(|sc| sc.add_quad(o, u, v, m))
+                    .map(|i| i as i64)
+                    .map_err(|e| scene_err("add_quad", e))
+            },
+        );
     let boxlike: [(&str, &str, BoxFn); 2] = [
-        ("add_box", "/// Adds an axis-aligned box with outward faces; returns the 6 ids (−x, +x, −y, +y, −z, +z).", Scene::add_box),
-        ("add_room", "/// Adds a room: an axis-aligned box with inward faces; returns the 6 ids (floor, ceiling, −x, +x, −z, +z).", Scene::add_room),
+        (
+            "add_box",
+            "/// Adds an axis-aligned box with outward faces; returns the 6 ids (−x, +x, −y, +y, −z, +z).",
+            Scene::add_box,
+        ),
+        (
+            "add_room",
+            "/// Adds a room: an axis-aligned box with inward faces; returns the 6 ids (floor, ceiling, −x, +x, −z, +z).",
+            Scene::add_room,
+        ),
     ];
     for (name, doc, f) in boxlike {
         FuncRegistration::new(name)
             .with_comments([doc])
             .with_params_info(["min", "max", "mat: Material", "Array"])
-            .register_into_engine(engine, move |s: &mut SceneHandle, lo: Dynamic, hi: Dynamic, mat: Dynamic| -> RhaiResult<Array> {
-                let (lo, hi) = (to_point(&lo, "min")?, to_point(&hi, "max")?);
-                let m = to_material(&mat, name)?;
-                s.modify(|sc| f(sc, lo, hi, m)).map(ids).map_err(|e| scene_err(name, e))
-            });
+            .register_into_engine(
+                engine,
+                move |s: &mut SceneHandle,
+                      lo: Dynamic,
+                      hi: Dynamic,
+                      mat: Dynamic|
+                      -> RhaiResult<Array> {
+                    let (lo, hi) = (to_point(&lo, "min")?, to_point(&hi, "max")?);
+                    let m = to_material(&mat, name)?;
+                    s.modify(|sc| f(sc, lo, hi, m))
+                        .map(ids)
+                        .map_err(|e| scene_err(name, e))
+                },
+            );
     }
     FuncRegistration::new("add_prism")
         .with_comments(["/// Extrudes a base polygon (counter-clockwise seen from where `height` points) along `height` (a vector, or a number for +y); outward faces: base, top, then one side per edge. Returns the ids."])
@@ -317,7 +373,9 @@ fn register_scene(engine: &mut Engine, ctx: &ScriptContext) {
             s.modify(|sc| sc.add_pyramid(&base, apex, m)).map(ids).map_err(|e| scene_err("add_pyramid", e))
         });
     FuncRegistration::new("add_scene")
-        .with_comments(["/// Appends copies of every polygon of another scene; returns their new ids."])
+        .with_comments([
+            "/// Appends copies of every polygon of another scene; returns their new ids.",
+        ])
         .with_params_info(["other: Scene", "Array"])
         .register_into_engine(engine, |s: &mut SceneHandle, other: SceneHandle| -> Array {
             let o = other.snapshot();
@@ -331,24 +389,29 @@ fn register_scene(engine: &mut Engine, ctx: &ScriptContext) {
     FuncRegistration::new("set_material")
         .with_comments(["/// Replaces the material of polygon `id`."])
         .with_params_info(["id: i64", "mat: Material"])
-        .register_into_engine(engine, |s: &mut SceneHandle, id: i64, mat: Dynamic| -> RhaiResult<()> {
-            let id = to_index(id, "id")?;
-            let m = to_material(&mat, "set_material")?;
-            s.modify(|sc| match sc.polygons.get_mut(id) {
-                Some(p) => {
-                    p.material = m;
-                    Ok(())
-                }
-                None => Err(runtime_error(format!(
-                    "set_material: no polygon {id}; the scene has {}",
-                    sc.polygons.len()
-                ))),
-            })
-        });
+        .register_into_engine(
+            engine,
+            |s: &mut SceneHandle, id: i64, mat: Dynamic| -> RhaiResult<()> {
+                let id = to_index(id, "id")?;
+                let m = to_material(&mat, "set_material")?;
+                s.modify(|sc| match sc.polygons.get_mut(id) {
+                    Some(p) => {
+                        p.material = m;
+                        Ok(())
+                    }
+                    None => Err(runtime_error(format!(
+                        "set_material: no polygon {id}; the scene has {}",
+                        sc.polygons.len()
+                    ))),
+                })
+            },
+        );
     FuncRegistration::new("polygon_count")
         .with_comments(["/// Number of polygons."])
         .with_params_info(["i64"])
-        .register_into_engine(engine, |s: &mut SceneHandle| s.snapshot().polygon_count() as i64);
+        .register_into_engine(engine, |s: &mut SceneHandle| {
+            s.snapshot().polygon_count() as i64
+        });
     FuncRegistration::new("emitters")
         .with_comments(["/// Ids of the polygons that emit."])
         .with_params_info(["Array"])
@@ -394,14 +457,23 @@ fn register_scene(engine: &mut Engine, ctx: &ScriptContext) {
         .register_into_engine(engine, |s: &mut SceneHandle| -> Map {
             let sc = s.snapshot();
             let mut m = Map::new();
-            m.insert("polygons".into(), Dynamic::from_int(sc.polygon_count() as i64));
-            m.insert("emitters".into(), Dynamic::from_int(sc.emitters().len() as i64));
+            m.insert(
+                "polygons".into(),
+                Dynamic::from_int(sc.polygon_count() as i64),
+            );
+            m.insert(
+                "emitters".into(),
+                Dynamic::from_int(sc.emitters().len() as i64),
+            );
             m.insert(
                 "area".into(),
                 Dynamic::from_float(sc.polygons.iter().map(|p| p.area).sum()),
             );
             m.insert("size".into(), Dynamic::from_float(sc.size()));
-            m.insert("diagnostics".into(), Dynamic::from_int(sc.diagnostics.len() as i64));
+            m.insert(
+                "diagnostics".into(),
+                Dynamic::from_int(sc.diagnostics.len() as i64),
+            );
             m
         });
 }

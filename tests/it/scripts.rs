@@ -33,7 +33,9 @@ fn settings(out: &Path) -> (Settings, Arc<Mutex<Vec<String>>>) {
     let s = Settings {
         out_dir: Some(out.to_path_buf()),
         quiet: true,
-        output: Some(Arc::new(move |l: &str| sink.lock().unwrap().push(l.to_string()))),
+        output: Some(Arc::new(move |l: &str| {
+            sink.lock().unwrap().push(l.to_string())
+        })),
         ..Settings::default()
     };
     (s, lines)
@@ -53,7 +55,12 @@ fn every_acceptance_script_runs() {
             failures.push(format!("{}:\n{e}", f.display()));
         }
     }
-    assert!(failures.is_empty(), "{} script(s) failed:\n{}", failures.len(), failures.join("\n\n"));
+    assert!(
+        failures.is_empty(),
+        "{} script(s) failed:\n{}",
+        failures.len(),
+        failures.join("\n\n")
+    );
 }
 
 #[test]
@@ -69,7 +76,11 @@ fn every_script_stdlib_module_and_example_parses() {
         .filter_map(|f| script::check_file(f, Settings::default()).err())
         .map(|e| e.to_string())
         .collect();
-    assert!(failures.is_empty(), "scripts that do not parse:\n{}", failures.join("\n\n"));
+    assert!(
+        failures.is_empty(),
+        "scripts that do not parse:\n{}",
+        failures.join("\n\n")
+    );
 }
 
 #[test]
@@ -80,7 +91,10 @@ fn quickstart_prints_scene_statistics() {
     let text = lines.lock().unwrap().join("\n");
     assert!(text.contains("polygons:  13"), "{text}");
     assert!(text.contains("emitters:  [6]"), "{text}");
-    assert!(text.contains("[-2.0, 0.0, -2.5] .. [2.0, 3.0, 2.5]"), "{text}");
+    assert!(
+        text.contains("[-2.0, 0.0, -2.5] .. [2.0, 3.0, 2.5]"),
+        "{text}"
+    );
 }
 
 /// Runs `source` as the file `name` in a fresh folder; returns the error.
@@ -102,7 +116,12 @@ impl Sandbox {
         d
     }
 
-    fn run_with(&self, name: &str, source: &str, limits: Limits) -> Result<Vec<String>, ScriptError> {
+    fn run_with(
+        &self,
+        name: &str,
+        source: &str,
+        limits: Limits,
+    ) -> Result<Vec<String>, ScriptError> {
         let file = self.scripts().join(name);
         std::fs::write(&file, source).unwrap();
         let (mut s, lines) = settings(&self.dir.path().join("out"));
@@ -135,7 +154,9 @@ fn infinite_loop_stops_with_a_clear_error() {
         max_operations: 200_000,
         ..Limits::default()
     };
-    let e = sb.run_with("spin.rhai", "let x = 0;\nloop { x += 1; }\n", limits).unwrap_err();
+    let e = sb
+        .run_with("spin.rhai", "let x = 0;\nloop { x += 1; }\n", limits)
+        .unwrap_err();
     assert_eq!(e.kind, ErrorKind::Runtime);
     assert_msg(&e, "too many operations");
     assert_eq!(e.line, Some(2));
@@ -165,11 +186,18 @@ fn reading_outside_the_sandbox_is_refused() {
     std::fs::write(sb.dir.path().join("secret.txt"), "s3cret").unwrap();
     assert_msg(&sb.err(r#"read_text("../secret.txt")"#), "refused");
     assert_msg(&sb.err(r#"read_csv("sub/../../secret.txt")"#), "refused");
-    assert_msg(&sb.err(r#"load_obj("../../../../../../etc/passwd")"#), "refused");
+    assert_msg(
+        &sb.err(r#"load_obj("../../../../../../etc/passwd")"#),
+        "refused",
+    );
     // A symlink inside the folder pointing out of it is refused too.
     #[cfg(unix)]
     {
-        std::os::unix::fs::symlink(sb.dir.path().join("secret.txt"), sb.scripts().join("link.txt")).unwrap();
+        std::os::unix::fs::symlink(
+            sb.dir.path().join("secret.txt"),
+            sb.scripts().join("link.txt"),
+        )
+        .unwrap();
         assert_msg(&sb.err(r#"read_text("link.txt")"#), "refused");
         std::os::unix::fs::symlink(sb.dir.path(), sb.scripts().join("up")).unwrap();
         assert_msg(&sb.err(r#"write_text("up/evil.txt", "x")"#), "refused");
@@ -177,7 +205,10 @@ fn reading_outside_the_sandbox_is_refused() {
     }
     // Inside the folder is fine.
     std::fs::write(sb.scripts().join("ok.txt"), "fine").unwrap();
-    assert_eq!(sb.run(r#"print(read_text("ok.txt"))"#).unwrap(), vec!["fine".to_string()]);
+    assert_eq!(
+        sb.run(r#"print(read_text("ok.txt"))"#).unwrap(),
+        vec!["fine".to_string()]
+    );
 }
 
 #[test]
@@ -185,14 +216,28 @@ fn writing_outside_the_sandbox_or_over_the_script_is_refused() {
     let sb = Sandbox::new();
     assert_msg(&sb.err(r#"write_text("../escape.txt", "x")"#), "refused");
     assert!(!sb.dir.path().join("escape.txt").exists());
-    assert_msg(&sb.err(r#"write_text("/tmp/penumbra-escape.txt", "x")"#), "refused");
+    assert_msg(
+        &sb.err(r#"write_text("/tmp/penumbra-escape.txt", "x")"#),
+        "refused",
+    );
     let e = sb.err(r#"write_text("test.rhai", "overwritten")"#);
     assert_msg(&e, "may not overwrite itself");
-    assert!(std::fs::read_to_string(sb.scripts().join("test.rhai")).unwrap().contains("write_text"));
+    assert!(
+        std::fs::read_to_string(sb.scripts().join("test.rhai"))
+            .unwrap()
+            .contains("write_text")
+    );
     // The output folder and the script's folder are writable; no temp files remain.
-    sb.run(r#"write_text(out_path("a/b.txt"), "1"); write_text("here.txt", "2");"#).unwrap();
-    assert_eq!(std::fs::read_to_string(sb.dir.path().join("out/a/b.txt")).unwrap(), "1");
-    assert_eq!(std::fs::read_to_string(sb.scripts().join("here.txt")).unwrap(), "2");
+    sb.run(r#"write_text(out_path("a/b.txt"), "1"); write_text("here.txt", "2");"#)
+        .unwrap();
+    assert_eq!(
+        std::fs::read_to_string(sb.dir.path().join("out/a/b.txt")).unwrap(),
+        "1"
+    );
+    assert_eq!(
+        std::fs::read_to_string(sb.scripts().join("here.txt")).unwrap(),
+        "2"
+    );
     let leftovers: Vec<_> = std::fs::read_dir(sb.scripts())
         .unwrap()
         .flatten()
@@ -219,7 +264,10 @@ fn allow_read_and_allow_write_extend_the_sandbox() {
     assert_msg(&e, "--allow-write");
     s.allow_write = vec![extra.path().to_path_buf()];
     script::run_file(&file, s, &[]).unwrap();
-    assert_eq!(std::fs::read_to_string(extra.path().join("copy.txt")).unwrap(), "2");
+    assert_eq!(
+        std::fs::read_to_string(extra.path().join("copy.txt")).unwrap(),
+        "2"
+    );
 }
 
 #[test]
@@ -232,7 +280,10 @@ fn imports_are_confined_to_the_script_folder() {
     assert_msg(&e, "outside the script's folder");
     // A module next to the script is found, and beats the stdlib.
     std::fs::write(sb.scripts().join("mine.rhai"), "fn answer() { 42 }").unwrap();
-    assert_eq!(sb.run(r#"import "mine" as m; print(m::answer())"#).unwrap(), vec!["42"]);
+    assert_eq!(
+        sb.run(r#"import "mine" as m; print(m::answer())"#).unwrap(),
+        vec!["42"]
+    );
     let e = sb.err(r#"import "nonexistent" as m;"#);
     assert_msg(&e, "nonexistent");
 }
@@ -254,13 +305,20 @@ fn runaway_recursion_is_refused() {
 #[test]
 fn huge_strings_arrays_and_maps_are_refused() {
     let sb = Sandbox::new();
-    assert_msg(&sb.err(r#"let s = "x"; loop { s += s; }"#), "exceeds the sandbox limit");
+    assert_msg(
+        &sb.err(r#"let s = "x"; loop { s += s; }"#),
+        "exceeds the sandbox limit",
+    );
     let limits = Limits {
         max_array_size: 1000,
         ..Limits::default()
     };
     let e = sb
-        .run_with("a.rhai", "let a = []; for i in 0..2000 { a.push(i); }", limits)
+        .run_with(
+            "a.rhai",
+            "let a = []; for i in 0..2000 { a.push(i); }",
+            limits,
+        )
         .unwrap_err();
     assert_msg(&e, "exceeds the sandbox limit");
 }
@@ -275,7 +333,10 @@ fn errors_report_file_line_and_column_with_a_caret() {
     assert_msg(&e, "expected a point");
     let shown = e.to_string();
     assert!(shown.contains("test.rhai:3:11: "), "{shown}");
-    assert!(shown.contains("\n    let b = s.add_box([0, 0, 0], [1, 1], m);\n              ^"), "{shown}");
+    assert!(
+        shown.contains("\n    let b = s.add_box([0, 0, 0], [1, 1], m);\n              ^"),
+        "{shown}"
+    );
 
     // Parse errors too.
     let e = sb.err("let a = 1;\nlet b = (2 + ;\n");
@@ -288,7 +349,8 @@ fn errors_report_file_line_and_column_with_a_caret() {
     assert_eq!((e.line, e.column), (Some(2), Some(9)), "{e}");
 
     // An error inside a script function points into the function.
-    let e = sb.err("fn f(s) {\n  s.add_quad([0,0,0], [1,0,0], [2,0,0], diffuse(0.1))\n}\nf(scene());\n");
+    let e = sb
+        .err("fn f(s) {\n  s.add_quad([0,0,0], [1,0,0], [2,0,0], diffuse(0.1))\n}\nf(scene());\n");
     assert_eq!(e.line, Some(2), "{e}");
     assert_msg(&e, "degenerate");
     assert_msg(&e, "in call to `f`");
@@ -302,6 +364,9 @@ fn errors_report_file_line_and_column_with_a_caret() {
 #[test]
 fn args_reach_the_script_as_a_constant() {
     let sb = Sandbox::new();
-    assert_eq!(sb.run("print(ARGS)").unwrap(), vec![r#"["first", "--second"]"#]);
+    assert_eq!(
+        sb.run("print(ARGS)").unwrap(),
+        vec![r#"["first", "--second"]"#]
+    );
     assert_msg(&sb.err("ARGS = [];"), "ARGS");
 }
