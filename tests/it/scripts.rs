@@ -87,7 +87,7 @@ fn every_script_stdlib_module_and_example_parses() {
 fn quickstart_prints_scene_statistics() {
     let out = tempfile::tempdir().unwrap();
     let (s, lines) = settings(out.path());
-    script::run_file(&root().join("scripts/quickstart.rhai"), s, &[]).unwrap();
+    let _ = script::run_file(&root().join("scripts/quickstart.rhai"), s, &[]).unwrap();
     let text = lines.lock().unwrap().join("\n");
     assert!(text.contains("polygons:  13"), "{text}");
     assert!(text.contains("emitters:  [6]"), "{text}");
@@ -126,7 +126,7 @@ impl Sandbox {
         std::fs::write(&file, source).unwrap();
         let (mut s, lines) = settings(&self.dir.path().join("out"));
         s.limits = limits;
-        script::run_file(&file, s, &["first".into(), "--second".into()])?;
+        let _ = script::run_file(&file, s, &["first".into(), "--second".into()])?;
         let l = lines.lock().unwrap().clone();
         Ok(l)
     }
@@ -263,7 +263,7 @@ fn allow_read_and_allow_write_extend_the_sandbox() {
     let e = script::run_file(&file, s.clone(), &[]).unwrap_err();
     assert_msg(&e, "--allow-write");
     s.allow_write = vec![extra.path().to_path_buf()];
-    script::run_file(&file, s, &[]).unwrap();
+    let _ = script::run_file(&file, s, &[]).unwrap();
     assert_eq!(
         std::fs::read_to_string(extra.path().join("copy.txt")).unwrap(),
         "2"
