@@ -428,7 +428,7 @@ impl Session {
             }
             out.push_str(&format!(
                 "  {kind} {name}: {} = {shown}\n",
-                value.type_name()
+                self.engine.map_type_name(value.type_name())
             ));
         }
         if out.is_empty() {
