@@ -154,7 +154,7 @@ impl Options {
     pub fn point(&self, key: &str) -> RhaiResult<Option<DVec3>> {
         self.map
             .get(key)
-            .map(|v| to_point(v, key).map_err(|e| self.prefix(e)))
+            .map(|v| to_point(v, key).map_err(|e| self.prefix(*e)))
             .transpose()
     }
 
@@ -162,7 +162,7 @@ impl Options {
     pub fn color(&self, key: &str) -> RhaiResult<Option<Spectrum>> {
         self.map
             .get(key)
-            .map(|v| to_color(v, key).map_err(|e| self.prefix(e)))
+            .map(|v| to_color(v, key).map_err(|e| self.prefix(*e)))
             .transpose()
     }
 
@@ -194,8 +194,8 @@ impl Options {
         }
     }
 
-    fn prefix(&self, e: Box<rhai::EvalAltResult>) -> Box<rhai::EvalAltResult> {
-        match *e {
+    fn prefix(&self, e: rhai::EvalAltResult) -> Box<rhai::EvalAltResult> {
+        match e {
             rhai::EvalAltResult::ErrorRuntime(m, p) => Box::new(rhai::EvalAltResult::ErrorRuntime(
                 format!("{}: {m}", self.call).into(),
                 p,
