@@ -9,7 +9,7 @@
 //! let acc = o.choice("accuracy", &["low", "medium", "high"])?;
 //! ```
 
-use super::convert::{RhaiResult, runtime_error, to_color, to_point, to_number, type_of};
+use super::convert::{RhaiResult, runtime_error, to_color, to_number, to_point, type_of};
 use crate::geom::DVec3;
 use crate::scene::Spectrum;
 use rhai::{Array, Dynamic, Map};
@@ -154,7 +154,7 @@ impl Options {
     pub fn point(&self, key: &str) -> RhaiResult<Option<DVec3>> {
         self.map
             .get(key)
-            .map(|v| to_point(v, key).map_err(|e| self.prefix(e)))
+            .map(|v| to_point(v, key).map_err(|e| self.prefix(*e)))
             .transpose()
     }
 
@@ -162,7 +162,7 @@ impl Options {
     pub fn color(&self, key: &str) -> RhaiResult<Option<Spectrum>> {
         self.map
             .get(key)
-            .map(|v| to_color(v, key).map_err(|e| self.prefix(e)))
+            .map(|v| to_color(v, key).map_err(|e| self.prefix(*e)))
             .transpose()
     }
 
@@ -194,8 +194,8 @@ impl Options {
         }
     }
 
-    fn prefix(&self, e: Box<rhai::EvalAltResult>) -> Box<rhai::EvalAltResult> {
-        match *e {
+    fn prefix(&self, e: rhai::EvalAltResult) -> Box<rhai::EvalAltResult> {
+        match e {
             rhai::EvalAltResult::ErrorRuntime(m, p) => Box::new(rhai::EvalAltResult::ErrorRuntime(
                 format!("{}: {m}", self.call).into(),
                 p,
