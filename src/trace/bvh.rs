@@ -134,7 +134,10 @@ impl Bvh {
         let span = (t_hi - t_lo) * len;
         let tmax = ((span + back) * (1.0 + 1e-5) + back) as f32;
         Some(Ray32 {
-            ray: Ray::new(start.as_vec3a(), unit.as_vec3a(), 0.0, tmax),
+            // `+ 0.0` turns −0.0 into +0.0: obvhs picks the near slab by
+            // `direction < 0` but inverts −0.0 to −1/ε, which would swap the
+            // slabs and miss every box (axis-aligned rays like −y).
+            ray: Ray::new(start.as_vec3a(), unit.as_vec3a() + Vec3A::ZERO, 0.0, tmax),
             t0: t_lo,
             len,
             back,

@@ -218,3 +218,27 @@ fn prim_test_matches_frame_and_outline() {
         }
     }
 }
+
+#[test]
+fn negative_zero_directions_hit() {
+    // Regression: −0.0 direction components made obvhs miss every box.
+    let mut s = Scene::new();
+    s.add_room(v(0.0, 0.0, 0.0), v(4.0, 3.0, 5.0), grey())
+        .unwrap();
+    let tr = Tracer::new(&s);
+    for d in [
+        -DVec3::X,
+        -DVec3::Y,
+        -DVec3::Z,
+        DVec3::X,
+        DVec3::Y,
+        DVec3::Z,
+    ] {
+        let h = tr.closest_hit(v(1.0, 1.0, 1.0), d, f64::INFINITY, &[]);
+        assert_eq!(
+            h.map(|h| h.polygon),
+            oracle::closest_hit(&tr, v(1.0, 1.0, 1.0), d, f64::INFINITY, &[]).map(|h| h.1)
+        );
+        assert!(h.is_some());
+    }
+}
