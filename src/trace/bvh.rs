@@ -125,7 +125,7 @@ impl Bvh {
             t_lo = t_lo.max(ta.min(tb));
             t_hi = t_hi.min(ta.max(tb));
         }
-        if !(t_lo <= t_hi) {
+        if t_lo.is_nan() || t_hi.is_nan() || t_lo > t_hi {
             return None;
         }
         let unit = dir / len;

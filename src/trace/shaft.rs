@@ -52,7 +52,7 @@ impl Shaft {
         let tol = 1e-9 * scale;
         let mut add = |n: DVec3, through: DVec3| {
             let len = n.length();
-            if !(len > 1e-12 * scale * scale) {
+            if len.is_nan() || len <= 1e-12 * scale * scale {
                 return;
             }
             let n = n / len;

@@ -24,10 +24,10 @@ mod oracle {
             if id == DUMMY || ignore.contains(&(id as usize)) {
                 continue;
             }
-            if let Some(t) = tr.set.intersect(k, origin, dir, t_min, t_max) {
-                if best.is_none_or(|b| (t, id) < b) {
-                    best = Some((t, id));
-                }
+            if let Some(t) = tr.set.intersect(k, origin, dir, t_min, t_max)
+                && best.is_none_or(|b| (t, id) < b)
+            {
+                best = Some((t, id));
             }
         }
         best.map(|(t, id)| (t, id as usize))
@@ -122,7 +122,7 @@ proptest! {
         for _ in 0..60 {
             let o = v(rng.f(-2.0, 12.0), rng.f(-2.0, 12.0), rng.f(-2.0, 12.0));
             let e = v(rng.f(-2.0, 12.0), rng.f(-2.0, 12.0), rng.f(-2.0, 12.0));
-            let ignore: Vec<usize> = if tr.len() > 0 && rng.f(0.0, 1.0) < 0.3 {
+            let ignore: Vec<usize> = if !tr.is_empty() && rng.f(0.0, 1.0) < 0.3 {
                 vec![(rng.f(0.0, tr.len() as f64) as usize).min(tr.len() - 1)]
             } else {
                 vec![]

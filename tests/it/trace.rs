@@ -269,7 +269,8 @@ fn grazing_rays_do_not_panic_and_miss_the_plane() {
 #[test]
 fn empty_and_tiny_scenes() {
     let tr = Tracer::new(&Scene::new());
-    assert!(tr.is_empty() && tr.len() == 0);
+    assert!(tr.is_empty());
+    assert_eq!(tr.len(), 0);
     assert!(
         tr.closest_hit(DVec3::ZERO, DVec3::X, f64::INFINITY, &[])
             .is_none()
