@@ -215,7 +215,9 @@ pub enum DiscontinuityError {
         count: usize,
     },
     /// The tracer was built over another scene.
-    #[error("the tracer indexes {tracer} polygons but the scene has {scene}; build it from this scene")]
+    #[error(
+        "the tracer indexes {tracer} polygons but the scene has {scene}; build it from this scene"
+    )]
     TracerMismatch {
         /// Polygons in the tracer.
         tracer: usize,

@@ -9,8 +9,8 @@
 //! lines cross — so sorting the interval ends and splitting at crossings of
 //! the current winner solves the problem exactly.
 
-use super::wedge::{Fan, Wedge};
 use super::Segment;
+use super::wedge::{Fan, Wedge};
 use crate::geom::{Aabb, DVec2, DVec3, Line2};
 use crate::scene::{PolygonId, Scene};
 use crate::trace::Tracer;
@@ -83,9 +83,9 @@ pub(crate) fn plane_section(
 }
 
 /// Clips the segment `p → q` to the intersection of the left sides of
-/// `lines`, keeping a margin `margin` inside.
-fn clip_halfplanes(mut p: DVec2, mut q: DVec2, lines: &[Line2], margin: f64) -> Option<(DVec2, DVec2)> {
-    for l in lines {
+/// `lines`, keeping each line's margin inside.
+fn clip_halfplanes(mut p: DVec2, mut q: DVec2, lines: &[(Line2, f64)]) -> Option<(DVec2, DVec2)> {
+    for (l, margin) in lines {
         let sp = l.signed_distance(p) - margin;
         let sq = l.signed_distance(q) - margin;
         if sp < 0.0 && sq < 0.0 {
@@ -192,7 +192,12 @@ pub(crate) fn solve_wedge(
     let (d0, d1) = (pl.d0, pl.d1);
     let z = DVec2::ZERO;
     let line = |a: DVec2, b: DVec2| Line2::through(a, b);
-    let (near_lines, far_lines, near3, far3): (Vec<Option<Line2>>, Vec<Option<Line2>>, [DVec3; 3], Vec<DVec3>);
+    let (near_lines, far_lines, near3, far3): (
+        Vec<Option<Line2>>,
+        Vec<Option<Line2>>,
+        [DVec3; 3],
+        Vec<DVec3>,
+    );
     let reach = 1.0 + 2.0 * ctx.size / l0.min(w.d1.length()).max(f64::MIN_POSITIVE);
     match w.fan {
         Fan::Forward => {
@@ -213,10 +218,22 @@ pub(crate) fn solve_wedge(
             far3 = vec![w.apex, w.apex + w.d0 * reach, w.apex + w.d1 * reach];
         }
     }
-    let Some(near_lines) = near_lines.into_iter().collect::<Option<Vec<Line2>>>() else {
+    // The near part is open (what merely touches the generator hides
+    // nothing); the far part starts strictly beyond the generator but keeps
+    // its side rays exact, so the traces end exactly on the extremal rays.
+    let Some(near_lines) = near_lines
+        .into_iter()
+        .map(|l| l.map(|l| (l, eps)))
+        .collect::<Option<Vec<(Line2, f64)>>>()
+    else {
         return;
     };
-    let Some(far_lines) = far_lines.into_iter().collect::<Option<Vec<Line2>>>() else {
+    let Some(far_lines) = far_lines
+        .into_iter()
+        .enumerate()
+        .map(|(i, l)| l.map(|l| (l, if i == 2 { eps } else { 0.0 })))
+        .collect::<Option<Vec<(Line2, f64)>>>()
+    else {
         return;
     };
     let trace = |id: PolygonId| -> Option<(DVec2, DVec2)> {
@@ -244,7 +261,7 @@ pub(crate) fn solve_wedge(
             continue;
         }
         let Some((p, q)) = trace(id) else { continue };
-        let Some((p, q)) = clip_halfplanes(p, q, &near_lines, eps) else {
+        let Some((p, q)) = clip_halfplanes(p, q, &near_lines) else {
             continue;
         };
         let (ua, ub) = (pl.u(p), pl.u(q));
@@ -269,7 +286,7 @@ pub(crate) fn solve_wedge(
             continue;
         }
         let Some((p, q)) = trace(id) else { continue };
-        let Some((p, q)) = clip_halfplanes(p, q, &far_lines, eps) else {
+        let Some((p, q)) = clip_halfplanes(p, q, &far_lines) else {
             continue;
         };
         let (ua, ub) = (pl.u(p), pl.u(q));

@@ -183,7 +183,11 @@ pub(crate) fn wedges_of(
             exclude.push(source);
             exclude.sort_unstable();
             exclude.dedup();
-            let occluder = exclude.iter().copied().find(|&p| p != source).unwrap_or(source);
+            let occluder = exclude
+                .iter()
+                .copied()
+                .find(|&p| p != source)
+                .unwrap_or(source);
             out.push(Wedge {
                 source,
                 occluder,

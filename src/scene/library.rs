@@ -57,9 +57,21 @@ pub fn exhibit_room() -> Result<Scene, SceneError> {
     // Pedestal.
     s.add_box(DVec3::new(2.4, 0.0, 2.4), DVec3::new(3.6, 0.6, 3.6), stone)?;
     // Sculpture: stacked, offset boxes.
-    s.add_box(DVec3::new(2.6, 0.6, 2.6), DVec3::new(3.2, 1.0, 3.3), grey(0.4))?;
-    s.add_box(DVec3::new(2.9, 1.0, 2.8), DVec3::new(3.4, 1.5, 3.2), grey(0.45))?;
-    s.add_box(DVec3::new(2.7, 1.5, 2.9), DVec3::new(3.0, 2.0, 3.1), grey(0.5))?;
+    s.add_box(
+        DVec3::new(2.6, 0.6, 2.6),
+        DVec3::new(3.2, 1.0, 3.3),
+        grey(0.4),
+    )?;
+    s.add_box(
+        DVec3::new(2.9, 1.0, 2.8),
+        DVec3::new(3.4, 1.5, 3.2),
+        grey(0.45),
+    )?;
+    s.add_box(
+        DVec3::new(2.7, 1.5, 2.9),
+        DVec3::new(3.0, 2.0, 3.1),
+        grey(0.5),
+    )?;
     // A triangular prism leaning out and a tall thin prism.
     s.add_prism(
         &[
@@ -185,11 +197,36 @@ pub fn gallery_with(o: &GalleryOptions) -> Result<Scene, SceneError> {
     let mut s = Scene::new();
     let wall = grey(0.7);
     // Floor, ceiling and three plain walls (inward).
-    s.add_quad(DVec3::ZERO, DVec3::new(0.0, 0.0, d), DVec3::new(w, 0.0, 0.0), grey(0.5))?;
-    s.add_quad(DVec3::new(0.0, h, 0.0), DVec3::new(w, 0.0, 0.0), DVec3::new(0.0, 0.0, d), grey(0.8))?;
-    s.add_quad(DVec3::ZERO, DVec3::new(0.0, h, 0.0), DVec3::new(0.0, 0.0, d), wall)?;
-    s.add_quad(DVec3::new(w, 0.0, 0.0), DVec3::new(0.0, 0.0, d), DVec3::new(0.0, h, 0.0), wall)?;
-    s.add_quad(DVec3::new(0.0, 0.0, d), DVec3::new(0.0, h, 0.0), DVec3::new(w, 0.0, 0.0), wall)?;
+    s.add_quad(
+        DVec3::ZERO,
+        DVec3::new(0.0, 0.0, d),
+        DVec3::new(w, 0.0, 0.0),
+        grey(0.5),
+    )?;
+    s.add_quad(
+        DVec3::new(0.0, h, 0.0),
+        DVec3::new(w, 0.0, 0.0),
+        DVec3::new(0.0, 0.0, d),
+        grey(0.8),
+    )?;
+    s.add_quad(
+        DVec3::ZERO,
+        DVec3::new(0.0, h, 0.0),
+        DVec3::new(0.0, 0.0, d),
+        wall,
+    )?;
+    s.add_quad(
+        DVec3::new(w, 0.0, 0.0),
+        DVec3::new(0.0, 0.0, d),
+        DVec3::new(0.0, h, 0.0),
+        wall,
+    )?;
+    s.add_quad(
+        DVec3::new(0.0, 0.0, d),
+        DVec3::new(0.0, h, 0.0),
+        DVec3::new(w, 0.0, 0.0),
+        wall,
+    )?;
     // Window wall z = 0, facing +z, tiles of 1 m; the opening spans
     // x ∈ [5, 9], y ∈ [1, 3].
     for i in 0..(w as usize) {
@@ -198,7 +235,12 @@ pub fn gallery_with(o: &GalleryOptions) -> Result<Scene, SceneError> {
             if (5.0..9.0).contains(&x) && (1.0..3.0).contains(&y) {
                 continue;
             }
-            s.add_quad(DVec3::new(x, y, 0.0), DVec3::new(1.0, 0.0, 0.0), DVec3::new(0.0, 1.0, 0.0), wall)?;
+            s.add_quad(
+                DVec3::new(x, y, 0.0),
+                DVec3::new(1.0, 0.0, 0.0),
+                DVec3::new(0.0, 1.0, 0.0),
+                wall,
+            )?;
         }
     }
     // Sun: a 1 m square 40 m away, facing the window.
@@ -209,9 +251,19 @@ pub fn gallery_with(o: &GalleryOptions) -> Result<Scene, SceneError> {
     let (a, b) = (a * 0.5, b * 0.5);
     // Counter-clockwise about `to_room`: a × b = to_room · |a||b|.
     let sun = if a.cross(b).dot(to_room) > 0.0 {
-        [centre - a - b, centre + a - b, centre + a + b, centre - a + b]
+        [
+            centre - a - b,
+            centre + a - b,
+            centre + a + b,
+            centre - a + b,
+        ]
     } else {
-        [centre - a - b, centre - a + b, centre + a + b, centre + a - b]
+        [
+            centre - a - b,
+            centre - a + b,
+            centre + a + b,
+            centre + a - b,
+        ]
     };
     s.add_polygon(&sun, Material::emitter(Spectrum::splat(3000.0)))?;
     // Octagonal ceiling light.
@@ -233,14 +285,27 @@ pub fn gallery_with(o: &GalleryOptions) -> Result<Scene, SceneError> {
         let cx = 2.0 + gx * 3.3 + j.sym(0.2);
         let cz = 3.0 + gz * 3.5 + j.sym(0.2);
         let (tx, tz, th) = (0.6, 0.45, 0.75);
-        s.add_box(DVec3::new(cx - tx, th - 0.05, cz - tz), DVec3::new(cx + tx, th, cz + tz), wood)?;
+        s.add_box(
+            DVec3::new(cx - tx, th - 0.05, cz - tz),
+            DVec3::new(cx + tx, th, cz + tz),
+            wood,
+        )?;
         for (sx, sz) in [(-1.0, -1.0), (-1.0, 1.0), (1.0, 1.0), (1.0, -1.0)] {
             let (lx, lz) = (cx + sx * (tx - 0.08), cz + sz * (tz - 0.08));
-            s.add_box(DVec3::new(lx - 0.03, 0.0, lz - 0.03), DVec3::new(lx + 0.03, th - 0.05, lz + 0.03), wood)?;
+            s.add_box(
+                DVec3::new(lx - 0.03, 0.0, lz - 0.03),
+                DVec3::new(lx + 0.03, th - 0.05, lz + 0.03),
+                wood,
+            )?;
         }
-        for (k, (ox, oz, facing)) in [(-0.9, 0.0, 0.0), (0.9, 0.0, 1.0), (0.0, -0.75, 0.5), (0.0, 0.75, 1.5)]
-            .into_iter()
-            .enumerate()
+        for (k, (ox, oz, facing)) in [
+            (-0.9, 0.0, 0.0),
+            (0.9, 0.0, 1.0),
+            (0.0, -0.75, 0.5),
+            (0.0, 0.75, 1.5),
+        ]
+        .into_iter()
+        .enumerate()
         {
             let ang = facing * std::f64::consts::PI + j.sym(0.3);
             let (px, pz) = (cx + ox + j.sym(0.05), cz + oz + j.sym(0.05));
@@ -252,7 +317,11 @@ pub fn gallery_with(o: &GalleryOptions) -> Result<Scene, SceneError> {
         let (cx, cz, ang) = if k < 4 {
             (1.8 + k as f64 * 3.2, d - 0.25, 0.0)
         } else {
-            (0.25, 2.5 + (k - 4) as f64 * 3.0, std::f64::consts::FRAC_PI_2)
+            (
+                0.25,
+                2.5 + (k - 4) as f64 * 3.0,
+                std::f64::consts::FRAC_PI_2,
+            )
         };
         shelf(&mut s, (cx, cz), ang, grey(0.5))?;
     }
@@ -260,15 +329,35 @@ pub fn gallery_with(o: &GalleryOptions) -> Result<Scene, SceneError> {
 }
 
 /// A chair: four legs, a seat and a back, rotated by `ang` about its centre.
-fn chair(s: &mut Scene, (cx, cz): (f64, f64), ang: f64, m: Material, _k: usize) -> Result<(), SceneError> {
+fn chair(
+    s: &mut Scene,
+    (cx, cz): (f64, f64),
+    ang: f64,
+    m: Material,
+    _k: usize,
+) -> Result<(), SceneError> {
     let (sn, cs) = ang.sin_cos();
     let at = |x: f64, z: f64| (cx + cs * x + sn * z, cz - sn * x + cs * z);
     let (hs, seat) = (0.2, 0.45);
     for (sx, sz) in [(-1.0, -1.0), (-1.0, 1.0), (1.0, 1.0), (1.0, -1.0)] {
-        rotated_box(s, at(sx * (hs - 0.03), sz * (hs - 0.03)), (0.02, 0.02), (0.0, seat - 0.04), ang, m)?;
+        rotated_box(
+            s,
+            at(sx * (hs - 0.03), sz * (hs - 0.03)),
+            (0.02, 0.02),
+            (0.0, seat - 0.04),
+            ang,
+            m,
+        )?;
     }
     rotated_box(s, at(0.0, 0.0), (hs, hs), (seat - 0.04, seat), ang, m)?;
-    rotated_box(s, at(-hs + 0.02, 0.0), (0.02, hs), (seat, seat + 0.45), ang, m)?;
+    rotated_box(
+        s,
+        at(-hs + 0.02, 0.0),
+        (0.02, hs),
+        (seat, seat + 0.45),
+        ang,
+        m,
+    )?;
     Ok(())
 }
 

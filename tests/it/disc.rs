@@ -28,7 +28,14 @@ fn floor(s: &mut Scene) -> PolygonId {
 }
 
 /// Horizontal square [x0, x1] × [z0, z1] at height y, facing up or down.
-fn hsquare(s: &mut Scene, (x0, x1): (f64, f64), (z0, z1): (f64, f64), y: f64, up: bool, m: Material) -> PolygonId {
+fn hsquare(
+    s: &mut Scene,
+    (x0, x1): (f64, f64),
+    (z0, z1): (f64, f64),
+    y: f64,
+    up: bool,
+    m: Material,
+) -> PolygonId {
     let o = DVec3::new(x0, y, z0);
     let (u, v) = (DVec3::new(0.0, 0.0, z1 - z0), DVec3::new(x1 - x0, 0.0, 0.0));
     if up {
@@ -47,11 +54,18 @@ fn run(scene: &Scene, options: &DiscontinuityOptions) -> DiscontinuitySet {
 /// way round) within `tol`.
 fn matches(scene: &Scene, id: PolygonId, s: &Segment, p: DVec3, q: DVec3, tol: f64) -> bool {
     let (a, b) = DiscontinuitySet::segment_world(scene, id, s).unwrap();
-    ((a - p).length() <= tol && (b - q).length() <= tol) || ((a - q).length() <= tol && (b - p).length() <= tol)
+    ((a - p).length() <= tol && (b - q).length() <= tol)
+        || ((a - q).length() <= tol && (b - p).length() <= tol)
 }
 
 /// Checks that the segments of `id` are exactly `expected` (world ends).
-fn assert_segments(scene: &Scene, set: &DiscontinuitySet, id: PolygonId, expected: &[(DVec3, DVec3)], tol: f64) {
+fn assert_segments(
+    scene: &Scene,
+    set: &DiscontinuitySet,
+    id: PolygonId,
+    expected: &[(DVec3, DVec3)],
+    tol: f64,
+) {
     let segs = set.segments(id);
     assert_eq!(segs.len(), expected.len(), "segments on {id}: {segs:#?}");
     for &(p, q) in expected {
@@ -138,14 +152,30 @@ fn wall_meeting_floor_edge_gives_no_d0() {
     let f = floor(&mut scene);
     // Wall x = −5, facing +x, on the floor's edge.
     scene
-        .add_quad(DVec3::new(-5.0, 0.0, -5.0), DVec3::new(0.0, 3.0, 0.0), DVec3::new(0.0, 0.0, 10.0), grey())
+        .add_quad(
+            DVec3::new(-5.0, 0.0, -5.0),
+            DVec3::new(0.0, 3.0, 0.0),
+            DVec3::new(0.0, 0.0, 10.0),
+            grey(),
+        )
         .unwrap();
     // A wall through the middle of the floor does give one.
     scene
-        .add_quad(DVec3::new(0.0, 0.0, -2.0), DVec3::new(0.0, 3.0, 0.0), DVec3::new(0.0, 0.0, 4.0), grey())
+        .add_quad(
+            DVec3::new(0.0, 0.0, -2.0),
+            DVec3::new(0.0, 3.0, 0.0),
+            DVec3::new(0.0, 0.0, 4.0),
+            grey(),
+        )
         .unwrap();
     let set = run(&scene, &DiscontinuityOptions::default());
-    assert_segments(&scene, &set, f, &[(DVec3::new(0.0, 0.0, -2.0), DVec3::new(0.0, 0.0, 2.0))], 1e-12);
+    assert_segments(
+        &scene,
+        &set,
+        f,
+        &[(DVec3::new(0.0, 0.0, -2.0), DVec3::new(0.0, 0.0, 2.0))],
+        1e-12,
+    );
 }
 
 #[test]
@@ -169,14 +199,22 @@ fn general_position_gives_only_d2() {
     // A tilted triangle source facing down-ish and a skew triangle occluder.
     let src = scene
         .add_polygon(
-            &[DVec3::new(-0.4, 4.1, -0.3), DVec3::new(0.6, 4.3, -0.5), DVec3::new(0.5, 3.7, 0.6)],
+            &[
+                DVec3::new(-0.4, 4.1, -0.3),
+                DVec3::new(0.6, 4.3, -0.5),
+                DVec3::new(0.5, 3.7, 0.6),
+            ],
             light(),
         )
         .unwrap()[0];
     assert!(scene.polygons[src].normal().y < 0.0);
     let occ = scene
         .add_polygon(
-            &[DVec3::new(-0.3, 1.9, -0.2), DVec3::new(0.45, 2.1, 0.35), DVec3::new(0.2, 2.3, -0.6)],
+            &[
+                DVec3::new(-0.3, 1.9, -0.2),
+                DVec3::new(0.45, 2.1, 0.35),
+                DVec3::new(0.2, 2.3, -0.6),
+            ],
             grey(),
         )
         .unwrap()[0];
@@ -184,7 +222,10 @@ fn general_position_gives_only_d2() {
     assert!(set.count_order(Order::D2) >= 6, "{:#?}", set.segments(f));
     assert_eq!(set.count_order(Order::D1), 0);
     assert_eq!(set.count_order(Order::D0), 0);
-    assert!(set.iter().all(|(r, s)| r == f && s.source == src && s.occluder == occ));
+    assert!(
+        set.iter()
+            .all(|(r, s)| r == f && s.source == src && s.occluder == occ)
+    );
 }
 
 #[test]
@@ -192,7 +233,12 @@ fn unshadowed_polygon_has_no_segments() {
     let (mut scene, f, _, _) = penumbra_scene();
     // A panel beyond the floor's edge, facing the source.
     let panel = scene
-        .add_quad(DVec3::new(6.0, 0.5, 0.0), DVec3::new(0.0, 0.0, 1.0), DVec3::new(0.0, 1.5, 0.0), grey())
+        .add_quad(
+            DVec3::new(6.0, 0.5, 0.0),
+            DVec3::new(0.0, 0.0, 1.0),
+            DVec3::new(0.0, 1.5, 0.0),
+            grey(),
+        )
         .unwrap();
     assert!(scene.polygons[panel].normal().x < 0.0);
     let set = run(&scene, &DiscontinuityOptions::default());
@@ -235,7 +281,10 @@ fn orders_and_sources_options() {
 }
 
 fn locate_with_threads(scene: &Scene, threads: usize) -> DiscontinuitySet {
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
     let mut set = pool.install(|| run(scene, &DiscontinuityOptions::default()));
     set.stats.seconds = 0.0;
     set
@@ -243,7 +292,10 @@ fn locate_with_threads(scene: &Scene, threads: usize) -> DiscontinuitySet {
 
 #[test]
 fn same_output_for_one_and_two_threads() {
-    for scene in [library::pyramid_floor().unwrap(), library::exhibit_room().unwrap()] {
+    for scene in [
+        library::pyramid_floor().unwrap(),
+        library::exhibit_room().unwrap(),
+    ] {
         let one = locate_with_threads(&scene, 1);
         let two = locate_with_threads(&scene, 2);
         assert!(one.count() > 0);
@@ -257,13 +309,23 @@ fn library_scenes() {
     assert_eq!(p.emitters().len(), 2);
     let set = run(&p, &DiscontinuityOptions::default());
     // The pyramid's base outline on the floor.
-    assert_eq!(set.segments(0).iter().filter(|s| s.order == Order::D0).count(), 4);
+    assert_eq!(
+        set.segments(0)
+            .iter()
+            .filter(|s| s.order == Order::D0)
+            .count(),
+        4
+    );
     assert!(set.count_order(Order::D2) > 0);
     let e = library::exhibit_room().unwrap();
     assert_eq!(e.polygon_count(), 47);
     assert_eq!(e.emitters().len(), 2);
     let g = library::gallery().unwrap();
-    assert!((1600..1800).contains(&g.polygon_count()), "{}", g.polygon_count());
+    assert!(
+        (1600..1800).contains(&g.polygon_count()),
+        "{}",
+        g.polygon_count()
+    );
     assert_eq!(g.emitters().len(), 2);
 }
 
