@@ -364,3 +364,30 @@ proptest! {
         let _ = DVec2::ZERO;
     }
 }
+
+/// Prints the gallery's location figures (run with `--ignored --nocapture`;
+/// the criterion bench `benches/disc.rs` is the real measurement).
+#[test]
+#[ignore]
+fn gallery_figures() {
+    let g = library::gallery().unwrap();
+    for threads in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let set = pool.install(|| run(&g, &DiscontinuityOptions::default()));
+        eprintln!(
+            "gallery, {threads} thread(s): {} polygons, {} wedges tried, {} valid, {} raw, {} segments (D0 {}, D1 {}, D2 {}), {:.3} s",
+            g.polygon_count(),
+            set.stats.wedges_tried,
+            set.stats.wedges_valid,
+            set.stats.segments_raw,
+            set.stats.segments,
+            set.count_order(Order::D0),
+            set.count_order(Order::D1),
+            set.count_order(Order::D2),
+            set.stats.seconds
+        );
+    }
+}
