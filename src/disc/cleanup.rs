@@ -148,7 +148,8 @@ pub(crate) fn clean(
     for mut s in merged {
         s.a = snap(s.a, &edges, tol.length);
         s.b = snap(s.b, &edges, tol.length);
-        if s.length() < tol.length || !(s.length() > 0.0) {
+        let l = s.length();
+        if l.is_nan() || l < tol.length || l <= 0.0 {
             continue;
         }
         let on_boundary = edges.iter().any(|&(p, q)| {

@@ -126,6 +126,14 @@ fn clip_to_box(mut poly: Vec<DVec3>, b: &Aabb) -> Vec<DVec3> {
     poly
 }
 
+/// Half-plane lines and 3D outlines of a wedge's near and far regions.
+type RegionParts = (
+    Vec<Option<Line2>>,
+    Vec<Option<Line2>>,
+    [DVec3; 3],
+    Vec<DVec3>,
+);
+
 /// A trace clipped to the far region.
 #[derive(Clone, Copy, Debug)]
 struct FarTrace {
@@ -192,12 +200,7 @@ pub(crate) fn solve_wedge(
     let (d0, d1) = (pl.d0, pl.d1);
     let z = DVec2::ZERO;
     let line = |a: DVec2, b: DVec2| Line2::through(a, b);
-    let (near_lines, far_lines, near3, far3): (
-        Vec<Option<Line2>>,
-        Vec<Option<Line2>>,
-        [DVec3; 3],
-        Vec<DVec3>,
-    );
+    let (near_lines, far_lines, near3, far3): RegionParts;
     let reach = 1.0 + 2.0 * ctx.size / l0.min(w.d1.length()).max(f64::MIN_POSITIVE);
     match w.fan {
         Fan::Forward => {

@@ -101,7 +101,7 @@ pub(crate) fn wedges_of(
             let (d0, d1) = (qa - v, qb - v);
             let n = d0.cross(d1);
             let nl = n.length();
-            if !(nl > eps * (d0.length() + d1.length())) {
+            if nl.is_nan() || nl <= eps * (d0.length() + d1.length()) {
                 continue;
             }
             let n = n / nl;
@@ -155,7 +155,7 @@ pub(crate) fn wedges_of(
             }
             let n = (b - a).cross(w - a);
             let nl = n.length();
-            if !(nl > 0.0) {
+            if nl.is_nan() || nl <= 0.0 {
                 continue;
             }
             let n = n / nl;
