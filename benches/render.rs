@@ -50,12 +50,22 @@ fn bench(c: &mut Criterion) {
     let radiosity = |id: usize, _x: DVec3| Spectrum::splat(1.0 + (id % 7) as f64);
     let mut g = c.benchmark_group("render");
     g.sample_size(10);
-    g.bench_function(format!("512x512x4spp_{}polys", scene.polygon_count()), |b| {
-        b.iter(|| {
-            render(&tracer, &scene, &camera, &options, radiosity, &Control::none())
+    g.bench_function(
+        format!("512x512x4spp_{}polys", scene.polygon_count()),
+        |b| {
+            b.iter(|| {
+                render(
+                    &tracer,
+                    &scene,
+                    &camera,
+                    &options,
+                    radiosity,
+                    &Control::none(),
+                )
                 .expect("render")
-        })
-    });
+            })
+        },
+    );
     g.finish();
 }
 

@@ -24,7 +24,9 @@ pub enum CameraError {
     #[error("camera eye and target coincide at {0:?}; expected distinct points")]
     NoDirection([f64; 3]),
     /// The up vector is zero or parallel to the view direction.
-    #[error("camera up {0:?} is zero or parallel to the view direction; expected a vector across it")]
+    #[error(
+        "camera up {0:?} is zero or parallel to the view direction; expected a vector across it"
+    )]
     BadUp([f64; 3]),
     /// Field of view outside (0, 180) degrees.
     #[error("camera fov is {0} degrees; expected a horizontal angle in (0, 180)")]
@@ -67,8 +69,6 @@ pub(crate) struct CameraBasis {
     pub forward: DVec3,
     pub right: DVec3,
     pub up: DVec3,
-    /// Half-width of the image plane at distance 1.
-    pub half_w: f64,
     /// World units on the image plane (distance 1) per pixel.
     pub pixel: f64,
     pub width: f64,
@@ -149,7 +149,6 @@ impl Camera {
             forward,
             right,
             up,
-            half_w,
             pixel: 2.0 * half_w / width,
             width,
             height: f64::from(self.height),

@@ -5,11 +5,11 @@
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
+use super::RenderError;
 use super::image::{Image, ImageError, ImageKind};
 use super::plane::{PlaneOptions, polygon_image};
 use super::plot::{FONT_FAMILY, ensure_font};
 use super::tonemap::{luminance, srgb_decode};
-use super::RenderError;
 use crate::control::Control;
 use crate::geom::DVec3;
 use crate::scene::{PolygonId, Scene, Spectrum};
@@ -140,7 +140,15 @@ pub fn difference_image(
         height += LEGEND_HEIGHT;
     }
     let image = Image::from_pixels(a.width(), height, pixels, ImageKind::Display)?;
-    Ok((image, DiffStats { rms, max, mean, scale }))
+    Ok((
+        image,
+        DiffStats {
+            rms,
+            max,
+            mean,
+            scale,
+        },
+    ))
 }
 
 /// The difference of two solutions (`a − b`, e.g. a sampled solution

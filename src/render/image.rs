@@ -6,7 +6,7 @@ use std::io::Cursor;
 use std::path::Path;
 
 use super::io::{atomic_write, extension};
-use super::tonemap::{Tonemap, auto_exposure, srgb8, srgb_decode, stops_to_scale};
+use super::tonemap::{Tonemap, auto_exposure, srgb_decode, srgb8, stops_to_scale};
 
 /// File extensions [`Image::save`] and [`Image::load`] understand.
 pub const IMAGE_EXTENSIONS: [&str; 2] = ["png", "exr"];
@@ -40,7 +40,9 @@ pub struct SaveOptions {
 #[non_exhaustive]
 pub enum ImageError {
     /// The path's extension names no supported format.
-    #[error("cannot tell the image format of {path:?}: extension {ext:?}; expected one of {valid:?}")]
+    #[error(
+        "cannot tell the image format of {path:?}: extension {ext:?}; expected one of {valid:?}"
+    )]
     Extension {
         /// The path given.
         path: String,
@@ -299,7 +301,12 @@ impl Image {
         let rgb = self.to_srgb8(options)?;
         let mut out = Vec::new();
         image::codecs::png::PngEncoder::new(&mut out)
-            .write_image(&rgb, self.width, self.height, image::ExtendedColorType::Rgb8)
+            .write_image(
+                &rgb,
+                self.width,
+                self.height,
+                image::ExtendedColorType::Rgb8,
+            )
             .map_err(|e| ImageError::Codec {
                 format: "PNG",
                 path: shown.to_string(),
@@ -311,7 +318,11 @@ impl Image {
     fn encode_exr(&self, shown: &str, options: &SaveOptions) -> Result<Vec<u8>, ImageError> {
         use exr::prelude::{SpecificChannels, Vec2, WritableImage};
         let view_scale = self.exposure_scale(options)?;
-        let scale = if options.exposure.is_some() { view_scale } else { 1.0 };
+        let scale = if options.exposure.is_some() {
+            view_scale
+        } else {
+            1.0
+        };
         let w = self.width as usize;
         let value = |x: usize, y: usize| -> (f32, f32, f32) {
             let i = y * w + x;

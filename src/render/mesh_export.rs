@@ -52,7 +52,9 @@ pub struct MeshSaveOptions {
 #[non_exhaustive]
 pub enum MeshError {
     /// Unsupported extension.
-    #[error("cannot tell the mesh format of {path:?}: extension {ext:?}; expected one of {valid:?}")]
+    #[error(
+        "cannot tell the mesh format of {path:?}: extension {ext:?}; expected one of {valid:?}"
+    )]
     Extension {
         /// The path.
         path: String,
@@ -102,7 +104,9 @@ impl DisplayMesh {
             return Err(MeshError::Invalid(format!("vertex {i} is not finite")));
         }
         if let Some(i) = self.radiosity.iter().position(|b| !b.is_finite()) {
-            return Err(MeshError::Invalid(format!("radiosity of vertex {i} is not finite")));
+            return Err(MeshError::Invalid(format!(
+                "radiosity of vertex {i} is not finite"
+            )));
         }
         if let Some((t, _)) = self
             .triangles
@@ -314,7 +318,13 @@ fn glb_bytes(mesh: &DisplayMesh, colours: &[[f32; 3]]) -> Result<Vec<u8>, String
     );
     let positions = root.push(accessor(pv, n, C::F32, T::Vec3, Some((lo, hi))));
     let colour_acc = root.push(accessor(cv, n, C::F32, T::Vec3, None));
-    let indices = root.push(accessor(iv, mesh.triangles.len() * 3, C::U32, T::Scalar, None));
+    let indices = root.push(accessor(
+        iv,
+        mesh.triangles.len() * 3,
+        C::U32,
+        T::Scalar,
+        None,
+    ));
     let material = root.push(json::Material {
         pbr_metallic_roughness: json::material::PbrMetallicRoughness {
             metallic_factor: json::material::StrengthFactor(0.0),
@@ -361,7 +371,8 @@ fn glb_bytes(mesh: &DisplayMesh, colours: &[[f32; 3]]) -> Result<Vec<u8>, String
         js.push(b' ');
     }
     let total = 12 + 8 + js.len() + 8 + bin.len();
-    let total = u32::try_from(total).map_err(|_| "the mesh exceeds the 4 GiB GLB limit".to_string())?;
+    let total =
+        u32::try_from(total).map_err(|_| "the mesh exceeds the 4 GiB GLB limit".to_string())?;
     let mut out = Vec::with_capacity(total as usize);
     out.extend_from_slice(b"glTF");
     out.extend_from_slice(&2u32.to_le_bytes());

@@ -20,15 +20,19 @@ mod raster;
 mod tonemap;
 
 pub use camera::{Camera, CameraError, MAX_CAMERA_SIDE};
-pub use diff::{DiffOptions, DiffStats, difference_image, false_colour, polygon_difference_image};
+pub use diff::{
+    DiffOptions, DiffStats, LEGEND_HEIGHT, difference_image, false_colour, polygon_difference_image,
+};
 pub use image::{IMAGE_EXTENSIONS, Image, ImageComparison, ImageError, ImageKind, SaveOptions};
-pub use mesh_export::{DisplayMesh, MAX_MESH_ELEMENTS, MESH_EXTENSIONS, MeshError, MeshSaveOptions, save_mesh};
+pub use mesh_export::{
+    DisplayMesh, MAX_MESH_ELEMENTS, MESH_EXTENSIONS, MeshError, MeshSaveOptions, save_mesh,
+};
 pub use overlay::{
     EdgeClass, OverlaySegment, draw_overlay, leaf_outline_segments, polygon_edge_segments,
     segments_from_discontinuities,
 };
 pub use plane::{PlaneOptions, PlaneSegment, PlaneView, plane_segments, polygon_image};
-pub use plot::{PlotError, PlotSpec, plot};
+pub use plot::{MAX_PLOT_SIDE, PlotError, PlotSpec, plot, plot_rgb};
 pub use raster::{render, sample_pattern};
 pub use tonemap::{
     MID_GREY, Tonemap, auto_exposure, srgb_decode, srgb_encode, srgb8, stops_to_scale,
@@ -70,7 +74,9 @@ pub enum RenderError {
     #[error(transparent)]
     Camera(#[from] CameraError),
     /// The image is empty or larger than the pixel budget.
-    #[error("a {width}×{height} image is outside the budget; expected at least 1 and at most {max} pixels")]
+    #[error(
+        "a {width}×{height} image is outside the budget; expected at least 1 and at most {max} pixels"
+    )]
     Budget {
         /// Width asked for.
         width: u32,
@@ -83,7 +89,9 @@ pub enum RenderError {
     #[error("samples_per_pixel is {0}; expected 1..={MAX_SAMPLES_PER_PIXEL}")]
     Samples(u32),
     /// The tracer was built over a different scene.
-    #[error("the tracer indexes {tracer} polygons but the scene has {scene}; build it from this scene")]
+    #[error(
+        "the tracer indexes {tracer} polygons but the scene has {scene}; build it from this scene"
+    )]
     TracerMismatch {
         /// Polygons in the tracer.
         tracer: usize,

@@ -10,9 +10,9 @@
 
 use rayon::prelude::*;
 
+use super::RenderError;
 use super::camera::{Camera, CameraBasis};
 use super::image::Image;
-use super::RenderError;
 use crate::control::Control;
 use crate::disc::{DiscontinuitySet, Order};
 use crate::geom::{DVec2, DVec3};

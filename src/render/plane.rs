@@ -130,16 +130,22 @@ where
     let pattern = sample_pattern(options.render.samples_per_pixel);
     let eps = 1e-12 * poly.outline.size();
     let inv_pi = std::f64::consts::FRAC_1_PI;
-    let pixels = for_each_pixel(options.width, options.height, "polygon image", control, |x, y| {
-        let mut sum = Spectrum::ZERO;
-        for s in &pattern {
-            let q = view.to_frame(DVec2::new(f64::from(x) + s.x, f64::from(y) + s.y));
-            if poly.outline.contains(q, eps) {
-                sum += radiosity(id, poly.frame.to_world(q)) * inv_pi;
+    let pixels = for_each_pixel(
+        options.width,
+        options.height,
+        "polygon image",
+        control,
+        |x, y| {
+            let mut sum = Spectrum::ZERO;
+            for s in &pattern {
+                let q = view.to_frame(DVec2::new(f64::from(x) + s.x, f64::from(y) + s.y));
+                if poly.outline.contains(q, eps) {
+                    sum += radiosity(id, poly.frame.to_world(q)) * inv_pi;
+                }
             }
-        }
-        average(sum, pattern.len())
-    })?;
+            average(sum, pattern.len())
+        },
+    )?;
     let mut image = Image::from_pixels(options.width, options.height, pixels, ImageKind::Radiance)?;
     let mut order: Vec<&PlaneSegment> = overlay.iter().collect();
     order.sort_by_key(|s| s.class);
@@ -147,7 +153,12 @@ where
     for s in order {
         let class = s.class;
         px.clear();
-        raster_segment_2d(view.to_pixel(s.a), view.to_pixel(s.b), class.width(), &mut px);
+        raster_segment_2d(
+            view.to_pixel(s.a),
+            view.to_pixel(s.b),
+            class.width(),
+            &mut px,
+        );
         paint(&mut image, &px, class);
     }
     Ok((image, view))

@@ -19,9 +19,7 @@ pub(crate) const FONT_FAMILY: &str = "sans-serif";
 /// Registers the bundled font with plotters once; false if it failed.
 pub(crate) fn ensure_font() -> bool {
     static OK: OnceLock<bool> = OnceLock::new();
-    *OK.get_or_init(|| {
-        plotters::style::register_font(FONT_FAMILY, FontStyle::Normal, FONT).is_ok()
-    })
+    *OK.get_or_init(|| plotters::style::register_font(FONT_FAMILY, FontStyle::Normal, FONT).is_ok())
 }
 
 /// Largest plot side accepted.
@@ -137,7 +135,11 @@ fn range(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
         }
         (lo / 1.1, hi * 1.1)
     } else {
-        let pad = if hi > lo { 0.05 * (hi - lo) } else { 0.5 * lo.abs().max(1.0) };
+        let pad = if hi > lo {
+            0.05 * (hi - lo)
+        } else {
+            0.5 * lo.abs().max(1.0)
+        };
         (lo - pad, hi + pad)
     }
 }
@@ -164,7 +166,9 @@ macro_rules! draw_chart {
                 .draw_series(LineSeries::new(pts.iter().copied(), colour.stroke_width(2)))
                 .map_err(|e| PlotError::Draw(e.to_string()))?
                 .label(name.as_str())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2)));
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+                });
             chart
                 .draw_series(pts.iter().map(|&p| Circle::new(p, 3, colour.filled())))
                 .map_err(|e| PlotError::Draw(e.to_string()))?;
@@ -238,8 +242,7 @@ pub fn plot_rgb(spec: &PlotSpec) -> Result<Vec<u8>, PlotError> {
                 (y0..y1).log_scale()
             ),
         }
-        root.present()
-            .map_err(|e| PlotError::Draw(e.to_string()))?;
+        root.present().map_err(|e| PlotError::Draw(e.to_string()))?;
     }
     Ok(buf)
 }
@@ -257,7 +260,12 @@ pub fn plot(spec: &PlotSpec, path: impl AsRef<Path>) -> Result<(), PlotError> {
     let rgb = plot_rgb(spec)?;
     let mut out = Vec::new();
     image::codecs::png::PngEncoder::new(&mut out)
-        .write_image(&rgb, spec.width, spec.height, image::ExtendedColorType::Rgb8)
+        .write_image(
+            &rgb,
+            spec.width,
+            spec.height,
+            image::ExtendedColorType::Rgb8,
+        )
         .map_err(|e| PlotError::Write {
             path: shown.clone(),
             message: e.to_string(),

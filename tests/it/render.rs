@@ -20,12 +20,8 @@ fn room_with_box() -> Scene {
     let mut s = Scene::new();
     s.add_room(DVec3::ZERO, DVec3::new(4.0, 3.0, 5.0), grey())
         .unwrap();
-    s.add_box(
-        DVec3::new(1.5, 0.0, 2.0),
-        DVec3::new(2.5, 1.0, 3.0),
-        grey(),
-    )
-    .unwrap();
+    s.add_box(DVec3::new(1.5, 0.0, 2.0), DVec3::new(2.5, 1.0, 3.0), grey())
+        .unwrap();
     s
 }
 
@@ -67,8 +63,8 @@ fn check_golden(image: &Image, options: &SaveOptions, name: &str) {
     if std::env::var_os("UPDATE_GOLDEN").is_some() {
         image.save(&path, options).unwrap();
     }
-    let want = Image::load(&path)
-        .unwrap_or_else(|e| panic!("{e}; run with UPDATE_GOLDEN=1 to create it"));
+    let want =
+        Image::load(&path).unwrap_or_else(|e| panic!("{e}; run with UPDATE_GOLDEN=1 to create it"));
     let got = image.to_display(options).unwrap();
     // PNG round trip is exact to the code, so compare the codes.
     let exact = SaveOptions {
@@ -93,8 +89,15 @@ fn check_golden(image: &Image, options: &SaveOptions, name: &str) {
 fn constant_radiosity_room_matches_golden() {
     let s = room_with_box();
     let t = Tracer::new(&s);
-    let img = render(&t, &s, &camera(48, 32), &opts(4), constant_radiosity, &Control::none())
-        .unwrap();
+    let img = render(
+        &t,
+        &s,
+        &camera(48, 32),
+        &opts(4),
+        constant_radiosity,
+        &Control::none(),
+    )
+    .unwrap();
     check_golden(
         &img,
         &SaveOptions {
@@ -122,7 +125,15 @@ fn centre_pixel_is_exactly_b_over_pi() {
         9,
     )
     .unwrap();
-    let img = render(&t, &s, &cam, &opts(16), constant_radiosity, &Control::none()).unwrap();
+    let img = render(
+        &t,
+        &s,
+        &cam,
+        &opts(16),
+        constant_radiosity,
+        &Control::none(),
+    )
+    .unwrap();
     let want = constant_radiosity(4, DVec3::ZERO) * std::f64::consts::FRAC_1_PI;
     let got = img.pixel(4, 4).unwrap();
     for c in 0..3 {
@@ -144,11 +155,35 @@ fn back_faces_and_misses_are_black() {
     assert!(s.polygons[0].normal().z < 0.0);
     let t = Tracer::new(&s);
     let cam = Camera::new(DVec3::new(0.0, 0.0, 3.0), DVec3::ZERO, DVec3::Y, 30.0, 8, 8).unwrap();
-    let img = render(&t, &s, &cam, &opts(1), |_, _| Spectrum::ONE, &Control::none()).unwrap();
+    let img = render(
+        &t,
+        &s,
+        &cam,
+        &opts(1),
+        |_, _| Spectrum::ONE,
+        &Control::none(),
+    )
+    .unwrap();
     assert!(img.pixels().iter().all(|p| *p == [0.0; 3]));
     // Seen from the other side it is lit.
-    let cam = Camera::new(DVec3::new(0.0, 0.0, -3.0), DVec3::ZERO, DVec3::Y, 30.0, 8, 8).unwrap();
-    let img = render(&t, &s, &cam, &opts(1), |_, _| Spectrum::ONE, &Control::none()).unwrap();
+    let cam = Camera::new(
+        DVec3::new(0.0, 0.0, -3.0),
+        DVec3::ZERO,
+        DVec3::Y,
+        30.0,
+        8,
+        8,
+    )
+    .unwrap();
+    let img = render(
+        &t,
+        &s,
+        &cam,
+        &opts(1),
+        |_, _| Spectrum::ONE,
+        &Control::none(),
+    )
+    .unwrap();
     let c = img.pixel(4, 4).unwrap();
     assert!((f64::from(c[0]) - std::f64::consts::FRAC_1_PI).abs() < 1e-6);
 }
@@ -158,7 +193,8 @@ fn identical_bytes_on_one_and_two_threads() {
     let s = room_with_box();
     let t = Tracer::new(&s);
     let cam = camera(40, 30);
-    let shade = |id: PolygonId, x: DVec3| Spectrum::new(x.x + 0.1 * id as f64, x.y, x.z.sin().abs());
+    let shade =
+        |id: PolygonId, x: DVec3| Spectrum::new(x.x + 0.1 * id as f64, x.y, x.z.sin().abs());
     let run = |n: usize| {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(n)
@@ -166,12 +202,20 @@ fn identical_bytes_on_one_and_two_threads() {
             .unwrap();
         pool.install(|| {
             let mut img = render(&t, &s, &cam, &opts(4), shade, &Control::none()).unwrap();
-            draw_overlay(&mut img, &t, &cam, &polygon_edge_segments(&s), &Control::none()).unwrap();
+            draw_overlay(
+                &mut img,
+                &t,
+                &cam,
+                &polygon_edge_segments(&s),
+                &Control::none(),
+            )
+            .unwrap();
             img
         })
     };
     let (a, b) = (run(1), run(2));
-    let bits = |i: &Image| -> Vec<u32> { i.pixels().iter().flatten().map(|v| v.to_bits()).collect() };
+    let bits =
+        |i: &Image| -> Vec<u32> { i.pixels().iter().flatten().map(|v| v.to_bits()).collect() };
     assert_eq!(bits(&a), bits(&b));
     let o = SaveOptions::default();
     assert_eq!(a.to_srgb8(&o).unwrap(), b.to_srgb8(&o).unwrap());
@@ -206,9 +250,23 @@ fn camera_and_budget_errors() {
         samples_per_pixel: 1,
         max_image_pixels: 100,
     };
-    let r = render(&t, &s, &camera(20, 10), &small, constant_radiosity, &Control::none());
+    let r = render(
+        &t,
+        &s,
+        &camera(20, 10),
+        &small,
+        constant_radiosity,
+        &Control::none(),
+    );
     assert!(matches!(r, Err(RenderError::Budget { .. })), "{r:?}");
-    let r = render(&t, &s, &camera(4, 4), &opts(0), constant_radiosity, &Control::none());
+    let r = render(
+        &t,
+        &s,
+        &camera(4, 4),
+        &opts(0),
+        constant_radiosity,
+        &Control::none(),
+    );
     assert!(matches!(r, Err(RenderError::Samples(0))));
     let c = Control::none();
     c.cancel();
@@ -260,8 +318,14 @@ fn exr_round_trip_is_exact() {
     let cmp = img.compare(&back).unwrap();
     assert_eq!((cmp.rms, cmp.max), (0.0, 0.0));
     // Explicit exposure scales the stored values.
-    img.save(&path, &SaveOptions { exposure: Some(2.0), ..Default::default() })
-        .unwrap();
+    img.save(
+        &path,
+        &SaveOptions {
+            exposure: Some(2.0),
+            ..Default::default()
+        },
+    )
+    .unwrap();
     let back = Image::load(&path).unwrap();
     assert_eq!(back.pixel(1, 0).unwrap()[0], 50.0);
 }
@@ -274,7 +338,10 @@ fn compare_reports_rms_and_max() {
     assert_eq!(c.max, 1.0);
     assert!((c.rms - (1.0f64 / 6.0).sqrt()).abs() < 1e-12);
     let d = Image::new(3, 1);
-    assert!(matches!(a.compare(&d), Err(ImageError::SizeMismatch { .. })));
+    assert!(matches!(
+        a.compare(&d),
+        Err(ImageError::SizeMismatch { .. })
+    ));
 }
 
 fn leftovers(dir: &Path) -> Vec<String> {
@@ -367,12 +434,19 @@ fn d0_edges_are_red_and_hidden_edges_are_not_drawn() {
         shown.pixel(px.x as u32, px.y as u32).unwrap()
     };
     // Front bottom edge (z = 3, facing the camera): visible, red.
-    assert!(is_red(at(DVec3::new(2.0, 0.0, 3.0))), "{:?}", at(DVec3::new(2.0, 0.0, 3.0)));
+    assert!(
+        is_red(at(DVec3::new(2.0, 0.0, 3.0))),
+        "{:?}",
+        at(DVec3::new(2.0, 0.0, 3.0))
+    );
     // Back bottom edge (z = 2) is hidden by the box: not red.
     assert!(!is_red(at(DVec3::new(2.0, 0.0, 2.0))));
     // A grey mesh edge: the box's top front edge.
     let g = at(DVec3::new(2.0, 1.0, 3.0));
-    assert!((g[0] - 0.35).abs() < 1e-6 && g[0] == g[1] && g[1] == g[2], "{g:?}");
+    assert!(
+        (g[0] - 0.35).abs() < 1e-6 && g[0] == g[1] && g[1] == g[2],
+        "{g:?}"
+    );
     // Away from every edge the radiance shows through (box front face, id 11).
     let (px, _) = cam.project(DVec3::new(2.0, 0.5, 3.0)).unwrap().unwrap();
     assert!(img.overlay_pixel(px.x as u32, px.y as u32).unwrap()[3] == 0.0);
@@ -416,7 +490,10 @@ fn polygon_image_samples_in_the_polygon_frame() {
             if s.polygons[0].outline.contains(q, -1e-9) {
                 inside += 1;
                 let want = (w.x + 10.0 * w.z) / std::f64::consts::PI;
-                assert!((v - want).abs() < 1e-5 * want.max(1.0), "{x} {y}: {v} vs {want}");
+                assert!(
+                    (v - want).abs() < 1e-5 * want.max(1.0),
+                    "{x} {y}: {v} vs {want}"
+                );
             } else if !s.polygons[0].outline.contains(q, 1e-9) {
                 assert_eq!(v, 0.0);
             }
@@ -451,7 +528,10 @@ fn difference_image_colours_and_legend() {
     // The colour bar runs from blue on the left to red on the right.
     let l = d.pixel(0, 2 + 8).unwrap();
     let r = d.pixel(59, 2 + 8).unwrap();
-    assert!(l[2] > 0.9 && l[0] < 0.1 && r[0] > 0.9 && r[2] < 0.1, "{l:?} {r:?}");
+    assert!(
+        l[2] > 0.9 && l[0] < 0.1 && r[0] > 0.9 && r[2] < 0.1,
+        "{l:?} {r:?}"
+    );
     // Labels drew dark pixels under the bar.
     let dark = (18..34)
         .flat_map(|y| (0..60).map(move |x| (x, y)))
@@ -531,7 +611,15 @@ fn glb_parses_with_counts_bounds_and_colours() {
     assert!(text.contains("element vertex 4\n") && text.contains("element face 2\n"));
     let header = text.find("end_header\n").unwrap() + "end_header\n".len();
     assert_eq!(bytes.len() - header, 4 * 15 + 2 * 13);
-    save_mesh(&mesh, &ply, &MeshSaveOptions { ply_ascii: true, ..o }).unwrap();
+    save_mesh(
+        &mesh,
+        &ply,
+        &MeshSaveOptions {
+            ply_ascii: true,
+            ..o
+        },
+    )
+    .unwrap();
     let text = std::fs::read_to_string(&ply).unwrap();
     assert!(text.contains("\n2 0 0 255 255 255\n") || text.contains("\n0 3 -1 255 255 255\n"));
     assert!(text.ends_with("3 0 2 3\n"));
@@ -539,7 +627,10 @@ fn glb_parses_with_counts_bounds_and_colours() {
     // Invalid meshes and extensions are refused.
     let mut bad = mesh.clone();
     bad.triangles.push([0, 1, 9]);
-    assert!(matches!(save_mesh(&bad, &path, &o), Err(MeshError::Invalid(_))));
+    assert!(matches!(
+        save_mesh(&bad, &path, &o),
+        Err(MeshError::Invalid(_))
+    ));
     let e = save_mesh(&mesh, dir.path().join("m.obj"), &o).unwrap_err();
     assert!(e.to_string().contains("glb"), "{e}");
 }
