@@ -403,7 +403,10 @@ fn d0_edges_are_red_and_hidden_edges_are_not_drawn() {
     let mut img = render(&t, &s, &cam, &opts(1), constant_radiosity, &Control::none()).unwrap();
     // D0 lines where the box stands on the floor, as the disc stage gives
     // them: segments in the floor's frame.
-    let floor = &s.polygons[0];
+    // add_room stores −x, +x, floor, ...: the floor is polygon 2.
+    let floor_id = 2;
+    let floor = &s.polygons[floor_id];
+    assert!(floor.normal().y > 0.99);
     let corners = [
         DVec3::new(1.5, 0.0, 3.0),
         DVec3::new(2.5, 0.0, 3.0),
@@ -412,7 +415,7 @@ fn d0_edges_are_red_and_hidden_edges_are_not_drawn() {
     ];
     let mut set = DiscontinuitySet::empty(s.polygon_count());
     for i in 0..4 {
-        set.per_polygon[0].push(Segment {
+        set.per_polygon[floor_id].push(Segment {
             a: floor.frame.to_local(corners[i]),
             b: floor.frame.to_local(corners[(i + 1) % 4]),
             order: Order::D0,
@@ -588,7 +591,13 @@ fn glb_parses_with_counts_bounds_and_colours() {
     assert!(doc.extensions_used().any(|e| e == "KHR_materials_unlit"));
     let m = doc.meshes().next().unwrap();
     let prim = m.primitives().next().unwrap();
-    assert!(prim.material().unlit());
+    let mat = &doc.as_json().materials[0];
+    assert!(
+        mat.extensions
+            .as_ref()
+            .and_then(|e| e.unlit.as_ref())
+            .is_some()
+    );
     let bb = prim.bounding_box();
     assert_eq!(bb.min, [0.0, 0.0, -1.0]);
     assert_eq!(bb.max, [2.0, 3.0, 0.0]);
