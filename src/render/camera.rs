@@ -131,13 +131,14 @@ impl Camera {
         }
         let d = self.target - self.eye;
         let len = d.length();
-        if !(len > 0.0) || len <= 1e-12 * self.eye.length().max(self.target.length()) {
+        if len.is_nan() || len <= 0.0 || len <= 1e-12 * self.eye.length().max(self.target.length())
+        {
             return Err(CameraError::NoDirection(arr(self.eye)));
         }
         let forward = d / len;
         let r = forward.cross(self.up);
         let ul = self.up.length();
-        if !(ul > 0.0) || r.length() <= 1e-9 * ul {
+        if ul.is_nan() || ul <= 0.0 || r.length() <= 1e-9 * ul {
             return Err(CameraError::BadUp(arr(self.up)));
         }
         let right = r.normalize();
@@ -181,7 +182,7 @@ impl CameraBasis {
     pub fn project(&self, p: DVec3) -> Option<(DVec2, f64)> {
         let d = p - self.eye;
         let z = d.dot(self.forward);
-        if !(z > 0.0) {
+        if z.is_nan() || z <= 0.0 {
             return None;
         }
         let x = d.dot(self.right) / z;

@@ -243,6 +243,15 @@ fn accessor(
     }
 }
 
+/// The material extension block holding only `KHR_materials_unlit`, built
+/// field by field because other gltf-json features may add fields.
+#[allow(clippy::field_reassign_with_default)]
+fn unlit_extension() -> json::extensions::material::Material {
+    let mut m = json::extensions::material::Material::default();
+    m.unlit = Some(json::extensions::material::Unlit {});
+    m
+}
+
 /// The GLB container: header, JSON chunk (space padded), BIN chunk (zero
 /// padded), every chunk 4-byte aligned.
 fn glb_bytes(mesh: &DisplayMesh, colours: &[[f32; 3]]) -> Result<Vec<u8>, String> {
@@ -270,7 +279,7 @@ fn glb_bytes(mesh: &DisplayMesh, colours: &[[f32; 3]]) -> Result<Vec<u8>, String
         }
     }
     let bin_len = bin.len();
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
 
@@ -325,15 +334,13 @@ fn glb_bytes(mesh: &DisplayMesh, colours: &[[f32; 3]]) -> Result<Vec<u8>, String
         T::Scalar,
         None,
     ));
+    let unlit = unlit_extension();
     let material = root.push(json::Material {
         pbr_metallic_roughness: json::material::PbrMetallicRoughness {
             metallic_factor: json::material::StrengthFactor(0.0),
             ..Default::default()
         },
-        extensions: Some(json::extensions::material::Material {
-            unlit: Some(json::extensions::material::Unlit {}),
-            ..Default::default()
-        }),
+        extensions: Some(unlit),
         ..Default::default()
     });
     let mut attributes = BTreeMap::new();
@@ -367,7 +374,7 @@ fn glb_bytes(mesh: &DisplayMesh, colours: &[[f32; 3]]) -> Result<Vec<u8>, String
     root.scene = Some(json::Index::new(0));
 
     let mut js = root.to_vec().map_err(|e| e.to_string())?;
-    while js.len() % 4 != 0 {
+    while !js.len().is_multiple_of(4) {
         js.push(b' ');
     }
     let total = 12 + 8 + js.len() + 8 + bin.len();

@@ -216,7 +216,7 @@ fn visible_pixels(
         }
         let d = p - basis.eye;
         let dist = d.length();
-        if !(dist > 0.0) {
+        if dist.is_nan() || dist <= 0.0 {
             continue;
         }
         let tol = 1e-6 * size + 1e-5 * dist;
