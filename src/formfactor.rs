@@ -112,15 +112,17 @@ fn clip_to_horizon(vertices: &[DVec3], x: DVec3, n: DVec3, out: &mut Vec<DVec3>)
 /// A node-to-node form factor F_rs (from receiver r to source s) with the
 /// bounds used by the refinement oracle (paper eq. 2).
 ///
-/// The bounds are *sampled*, not strict: they are the minimum and maximum of
-/// the point form factor over the sample points of the receiver (centre,
-/// corners, edge midpoints and centre–corner midpoints). Corners are pulled
-/// a hair towards the centre so that a corner lying in the source's plane
-/// (polygons sharing an edge) samples the limit value instead of 0.
+/// The average is an accurate area average of the exact point-to-polygon
+/// factor (see [`node_to_node`]). The bounds are *sampled*, not strict: the
+/// minimum and maximum of the point form factor over the centre, corners,
+/// edge midpoints, centre–corner midpoints and the quadrature points (the
+/// average itself included). Boundary samples are pulled a hair towards the
+/// centre so that a point lying in the source's plane (polygons sharing an
+/// edge) samples the limit value instead of 0.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FormFactorEstimate {
-    /// Receiver-averaged form factor: a degree-2 quadrature over the fan
-    /// triangles (centre, pᵢ, pᵢ₊₁) of the receiver (edge-midpoint rule).
+    /// Receiver-averaged form factor (adaptive quadrature, see
+    /// [`node_to_node`]).
     pub f: f64,
     /// Point form factor at the receiver's centroid.
     pub f_center: f64,
@@ -130,9 +132,27 @@ pub struct FormFactorEstimate {
     pub f_max: f64,
 }
 
+/// Absolute tolerance on the area-averaged form factor, plus a relative part.
+const FF_ABS_TOL: f64 = 1e-6;
+const FF_REL_TOL: f64 = 1e-5;
+/// Deepest midpoint subdivision of a fan triangle (4^depth pieces at most,
+/// only next to singular edges and corners).
+const FF_MAX_DEPTH: u32 = 12;
+
 /// Estimates F_rs from the receiver `receiver` (world vertices, ccw about
 /// `receiver_normal`) to the source `source` (world vertices, ccw about
 /// `source_normal`), unoccluded. See [`FormFactorEstimate`].
+///
+/// F_rs = (1/A_r) ∫_r F(x → s) dA(x) with the exact point factor F(x → s)
+/// ([`point_polygon`]). The receiver is cut into fan triangles about its
+/// centroid; each is integrated with the 3-point interior rule (degree 2,
+/// points at barycentric (2/3, 1/6, 1/6)) and compared with the same rule on
+/// its four midpoint children; triangles whose two estimates differ by more
+/// than their share of the tolerance are subdivided further. The integrand
+/// is smooth except where the receiver touches the source's plane (shared
+/// edges, corners), where its derivative is logarithmically singular: the
+/// subdivision then grades itself towards that edge, and the interior rule
+/// never evaluates on it (where the point factor drops to 0).
 pub fn node_to_node(
     receiver: &[DVec3],
     receiver_normal: DVec3,
@@ -152,30 +172,97 @@ pub fn node_to_node(
     let ff = |x: DVec3| point_polygon(x, receiver_normal, source, source_normal);
     let fc = ff(c);
     let (mut lo, mut hi) = (fc, fc);
-    let mut acc = 0.0;
-    let mut area = 0.0;
-    // Inner midpoints (c + pᵢ)/2 are shared by two fan triangles.
-    let inner: Vec<f64> = receiver.iter().map(|&p| ff(0.5 * (c + p))).collect();
+    let pull = |p: DVec3| p + (c - p) * 1e-7;
     for i in 0..k {
         let p = receiver[i];
         let q = receiver[(i + 1) % k];
-        let corner = ff(p + (c - p) * 1e-7);
-        let edge = ff(0.5 * (p + q));
-        let a = 0.5 * (p - c).cross(q - c).dot(receiver_normal);
-        acc += a * (inner[i] + edge + inner[(i + 1) % k]) / 3.0;
-        area += a;
-        for v in [corner, edge, inner[i]] {
+        for v in [ff(pull(p)), ff(pull(0.5 * (p + q))), ff(0.5 * (c + p))] {
             lo = lo.min(v);
             hi = hi.max(v);
         }
     }
-    let f = if area > 0.0 { acc / area } else { fc };
-    FormFactorEstimate {
-        f: f.clamp(lo, hi),
-        f_center: fc,
-        f_min: lo,
-        f_max: hi,
+    let mut tris: Vec<([DVec3; 3], f64, f64)> = Vec::with_capacity(k);
+    let mut area = 0.0;
+    for i in 0..k {
+        let t = [c, receiver[i], receiver[(i + 1) % k]];
+        let a = tri_area(&t, receiver_normal);
+        if a > 0.0 {
+            let m = tri_rule(&t, &ff, &mut lo, &mut hi);
+            tris.push((t, a, m));
+            area += a;
+        }
     }
+    if area <= 0.0 {
+        return FormFactorEstimate {
+            f: fc,
+            f_center: fc,
+            f_min: lo,
+            f_max: hi,
+        };
+    }
+    let coarse: f64 = tris.iter().map(|t| t.1 * t.2).sum::<f64>() / area;
+    let tol = (FF_ABS_TOL + FF_REL_TOL * coarse.abs()) * area;
+    let mut acc = 0.0;
+    for (t, a, m) in tris {
+        acc += adapt(&t, a, m, tol * a / area, 0, &ff, &mut lo, &mut hi);
+    }
+    let f = acc / area;
+    FormFactorEstimate {
+        f,
+        f_center: fc,
+        f_min: lo.min(f),
+        f_max: hi.max(f),
+    }
+}
+
+fn tri_area(t: &[DVec3; 3], n: DVec3) -> f64 {
+    0.5 * (t[1] - t[0]).cross(t[2] - t[0]).dot(n)
+}
+
+/// Mean of `f` over the triangle by the 3-point interior rule (degree 2).
+fn tri_rule(t: &[DVec3; 3], f: &impl Fn(DVec3) -> f64, lo: &mut f64, hi: &mut f64) -> f64 {
+    let (a, b) = (2.0 / 3.0, 1.0 / 6.0);
+    let mut s = 0.0;
+    for i in 0..3 {
+        let x = t[i] * a + t[(i + 1) % 3] * b + t[(i + 2) % 3] * b;
+        let v = f(x);
+        *lo = lo.min(v);
+        *hi = hi.max(v);
+        s += v;
+    }
+    s / 3.0
+}
+
+/// Integral of `f` over the triangle `t` (area `a`, coarse mean `m`) to the
+/// absolute tolerance `tol`.
+#[allow(clippy::too_many_arguments)]
+fn adapt(
+    t: &[DVec3; 3],
+    a: f64,
+    m: f64,
+    tol: f64,
+    depth: u32,
+    f: &impl Fn(DVec3) -> f64,
+    lo: &mut f64,
+    hi: &mut f64,
+) -> f64 {
+    let (m01, m12, m20) = (0.5 * (t[0] + t[1]), 0.5 * (t[1] + t[2]), 0.5 * (t[2] + t[0]));
+    let kids = [
+        [t[0], m01, m20],
+        [m01, t[1], m12],
+        [m20, m12, t[2]],
+        [m12, m20, m01],
+    ];
+    let means: [f64; 4] = std::array::from_fn(|i| tri_rule(&kids[i], f, lo, hi));
+    let fine = 0.25 * a * means.iter().sum::<f64>();
+    if (fine - a * m).abs() <= tol || depth >= FF_MAX_DEPTH {
+        return fine;
+    }
+    let (qa, qt) = (0.25 * a, 0.25 * tol);
+    kids.iter()
+        .zip(means)
+        .map(|(k, mk)| adapt(k, qa, mk, qt, depth + 1, f, lo, hi))
+        .sum()
 }
 
 /// Vertex-weighted area centroid of a planar convex polygon in 3D.
@@ -561,7 +648,45 @@ mod tests {
         let e = node_to_node(&recv, DVec3::Z, &src, -DVec3::Z);
         assert!(e.f_min <= e.f && e.f <= e.f_max);
         assert!(e.f_min < exact && exact < e.f_max);
-        assert!(rel_err(e.f, exact) < 0.05, "{} vs {exact}", e.f);
+        assert!(rel_err(e.f, exact) < 1e-5, "{} vs {exact}", e.f);
+    }
+
+    /// Howell C-14: perpendicular rectangles sharing an edge of length l,
+    /// from the w × l one to the h × l one.
+    fn howell_shared_edge(w: f64, h: f64, l: f64) -> f64 {
+        let (ww, hh) = (w / l, h / l);
+        let (w2, h2) = (ww * ww, hh * hh);
+        let s = (w2 + h2).sqrt();
+        let log = 0.25
+            * (((1.0 + w2) * (1.0 + h2) / (1.0 + w2 + h2)).ln()
+                + w2 * (w2 * (1.0 + w2 + h2) / ((1.0 + w2) * (w2 + h2))).ln()
+                + h2 * (h2 * (1.0 + h2 + w2) / ((1.0 + h2) * (h2 + w2))).ln());
+        (ww * (1.0 / ww).atan() + hh * (1.0 / hh).atan() - s * (1.0 / s).atan() + log)
+            / (PI * ww)
+    }
+
+    #[test]
+    fn node_to_node_shared_edge_matches_howell() {
+        for &(w, h, l) in &[(1.0, 1.0, 1.0), (0.5, 2.0, 1.0), (0.05, 1.0, 1.0)] {
+            // Receiver on z = 0 (x ∈ [0, l], y ∈ [0, w]) facing +z; source in
+            // y = 0 (x ∈ [0, l], z ∈ [0, h]) facing +y; common edge on x.
+            let recv = [
+                DVec3::new(0.0, 0.0, 0.0),
+                DVec3::new(l, 0.0, 0.0),
+                DVec3::new(l, w, 0.0),
+                DVec3::new(0.0, w, 0.0),
+            ];
+            let src = [
+                DVec3::new(0.0, 0.0, 0.0),
+                DVec3::new(0.0, 0.0, h),
+                DVec3::new(l, 0.0, h),
+                DVec3::new(l, 0.0, 0.0),
+            ];
+            let e = node_to_node(&recv, DVec3::Z, &src, DVec3::Y);
+            let exact = howell_shared_edge(w, h, l);
+            assert!(rel_err(e.f, exact) < 1e-4, "{w} {h} {l}: {} vs {exact}", e.f);
+            assert!(e.f_min <= e.f && e.f <= e.f_max && e.f_min > 0.0);
+        }
     }
 
     #[test]

@@ -14,7 +14,9 @@
 //! `refine` module: split the receiver when the form-factor variation
 //! dominates, the source when its radiosity variation does, and under
 //! partial visibility the receiver if it still carries discontinuity
-//! segments, else the larger node.
+//! segments, else the larger node. A link is accepted when its eq. 2 bound
+//! is below ε, when the energy it carries is negligible (ρ B F A_r ≤ ε A_min),
+//! or when neither end can be split.
 //!
 //! # What the local pass uses
 //!

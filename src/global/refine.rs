@@ -1,9 +1,20 @@
 //! Link refinement (paper eq. 2).
 //!
-//! A link s → r is accepted when
-//! ρ_r (B_s^max F^max V^max − B_s^min F^min V^min) ≤ ε (largest channel),
-//! with B_s^min/max the extreme leaf radiosities under s. Otherwise one end
-//! is subdivided, by this rule (terms taken at the largest channel):
+//! # The rule
+//!
+//! A link s → r is **accepted** when either
+//!
+//! 1. its error bound is small: ρ_r (B_s^max F^max V^max − B_s^min F^min
+//!    V^min) ≤ ε (largest channel), with B_s^min/max the extreme leaf
+//!    radiosities under s and F^min/F^max the sampled bounds of the point
+//!    form factor over r ([`crate::formfactor::FormFactorEstimate`]); or
+//! 2. the energy it carries is negligible: ρ_r B_s^max F^max V^max · A_r ≤
+//!    ε · A_min (all of it, spread over a minimum-area node, would stay
+//!    below ε), the usual "BFA" floor that stops links carrying nothing
+//!    from being refined to the minimum area; or
+//! 3. neither end can be split (both at the minimum area or too thin).
+//!
+//! Otherwise one end is subdivided, by these terms (largest channel):
 //!
 //! - dF = ρ B^max (F^max − F^min) V^max (form-factor variation over r),
 //! - dB = ρ (B^max − B^min) F^max V^max (radiosity variation over s),
@@ -13,7 +24,14 @@
 //! still holds discontinuity segments (they resolve the penumbra, §5), else
 //! the larger of the two nodes; otherwise the receiver when dF ≥ dB, else the
 //! source. If the chosen node cannot be split (below the minimum area) the
-//! other is tried; if neither can, the link is kept as it is.
+//! other is tried.
+//!
+//! The gathered F of every link is an accurate area average (adaptive
+//! quadrature graded towards shared edges), so Σ_s F_rs = 1 holds for every
+//! receiver node of a closed scene to the quadrature tolerance whatever the
+//! refinement did; and because the sampled bounds never evaluate on a shared
+//! edge (where the point factor drops to 0), F^max − F^min shrinks with the
+//! node and refinement terminates.
 //!
 //! Refinement runs per receiver polygon in parallel and only mutates that
 //! polygon's tree. Sources are read from a snapshot; a source that must be
@@ -118,6 +136,13 @@ pub(crate) fn oracle(link: &Link, rho: Spectrum, b_min: Spectrum, b_max: Spectru
         }
     }
     out
+}
+
+/// ρ B^max F^max V^max, the largest radiosity the link can deliver.
+fn transported(link: &Link, rho: Spectrum, b_max: Spectrum) -> f64 {
+    (0..3)
+        .map(|c| rho[c] * b_max[c].max(0.0) * link.f_max * link.v_max)
+        .fold(0.0, f64::max)
 }
 
 enum Split {
@@ -242,6 +267,9 @@ fn decide(tree: &Tree, node: NodeIndex, link: &Link, rho: Spectrum, ctx: &Refine
         return Split::Keep;
     }
     let r = &tree.nodes[node as usize];
+    if transported(link, rho, src.b_max) * r.area <= ctx.epsilon * ctx.min_area {
+        return Split::Keep;
+    }
     let recv_ok = tree.can_split(node, ctx.min_area);
     let src_ok = src.splittable;
     let prefer_receiver = if dv > df.max(db) {
