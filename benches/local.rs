@@ -114,5 +114,40 @@ fn bench_mesh(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench_visible, bench_mesh);
+/// The whole local pass (method D, no discontinuities) on the library's
+/// small pyramid scene over a low-accuracy global solution.
+fn bench_pass(c: &mut Criterion) {
+    use penumbra::control::Control;
+    use penumbra::global::{Accuracy, GlobalOptions, global_pass};
+    use penumbra::local::{LocalOptions, Method, local_pass};
+    use penumbra::trace::Tracer;
+    let Ok(scene) = penumbra::scene::library::pyramid_floor() else {
+        return;
+    };
+    let tracer = Tracer::new(&scene);
+    let ctl = Control::default();
+    let Ok(global) = global_pass(
+        &scene,
+        &tracer,
+        None,
+        &GlobalOptions::with_accuracy(Accuracy::Low),
+        &ctl,
+    ) else {
+        return;
+    };
+    let mut g = c.benchmark_group("local_pass");
+    g.sample_size(10);
+    for m in [Method::B, Method::D] {
+        let o = LocalOptions {
+            method: m,
+            ..Default::default()
+        };
+        g.bench_function(format!("pyramid_floor_{m:?}"), |b| {
+            b.iter(|| black_box(local_pass(&scene, &tracer, &global, None, &o, &ctl)))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench_visible, bench_mesh, bench_pass);
 criterion_main!(benches);

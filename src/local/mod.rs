@@ -12,6 +12,8 @@
 pub mod adapt;
 pub mod element;
 pub mod mesh;
+pub mod pass;
+pub mod shade;
 pub mod visible;
 
 pub use adapt::{AdaptOptions, Adapted, refine_adaptive};
@@ -19,4 +21,9 @@ pub use element::{QuadraticField, SideHint};
 pub use mesh::{
     EdgeClass, MeshConstraint, MeshError, MeshOptions, MeshStats, PolygonMesh, build_mesh,
 };
+pub use pass::{
+    LocalError, LocalOptions, LocalSolution, LocalStats, LocalTriangle, MeshDiscontinuities,
+    PolygonSolution, SolveError, SolveOptions, local_pass, solve,
+};
+pub use shade::{Method, Shader};
 pub use visible::{VisibleFormFactor, visible_form_factor};

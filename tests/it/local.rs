@@ -833,3 +833,284 @@ fn field_is_identical_for_any_thread_count() {
     let b = QuadraticField::build(&m, shade);
     assert_eq!(a, b);
 }
+
+// ---------------------------------------------------------------------------
+// Local pass on exact scenes.
+
+mod pass {
+    use super::howell_rect;
+    use penumbra::control::Control;
+    use penumbra::disc::{DiscontinuitySet, Order, Segment};
+    use penumbra::geom::{DVec2, DVec3};
+    use penumbra::global::{Accuracy, GlobalOptions, GlobalSolution, global_pass};
+    use penumbra::local::mesh::{EdgeClass, MeshOptions};
+    use penumbra::local::{LocalOptions, LocalSolution, MeshDiscontinuities, Method, local_pass};
+    use penumbra::scene::{Material, Scene, Spectrum};
+    use penumbra::trace::Tracer;
+
+    const RHO: f64 = 0.5;
+    const E: f64 = 1.0;
+    /// Source half-size and height; occluder half-size and height.
+    const S: f64 = 0.5;
+    const HS: f64 = 2.0;
+    const A: f64 = 0.3;
+    const HO: f64 = 1.0;
+    const FLOOR: f64 = 2.0;
+
+    /// Floor [−2,2]² (y = 0, up, ρ = 0.5), source [−S,S]² at y = HS facing
+    /// down (E = 1, ρ = 0), black occluder [−A,A]² at y = HO.
+    fn scene() -> Scene {
+        let mut s = Scene::new();
+        let f = FLOOR;
+        s.add_polygon(
+            &[
+                DVec3::new(-f, 0.0, -f),
+                DVec3::new(-f, 0.0, f),
+                DVec3::new(f, 0.0, f),
+                DVec3::new(f, 0.0, -f),
+            ],
+            Material::diffuse(Spectrum::splat(RHO)),
+        )
+        .expect("floor");
+        let down = |h: f64, r: f64| {
+            [
+                DVec3::new(-r, h, -r),
+                DVec3::new(r, h, -r),
+                DVec3::new(r, h, r),
+                DVec3::new(-r, h, r),
+            ]
+        };
+        s.add_polygon(&down(HS, S), Material::emitter(Spectrum::splat(E)))
+            .expect("source");
+        s.add_polygon(&down(HO, A), Material::diffuse(Spectrum::ZERO))
+            .expect("occluder");
+        s
+    }
+
+    /// ρ E F_visible at floor point (px, pz): the source minus the central
+    /// projection of the occluder (a rectangle), by Howell.
+    fn exact(px: f64, pz: f64) -> f64 {
+        let k = HS / HO;
+        let pr = |c: f64, lo: f64, hi: f64| (c + (lo - c) * k, c + (hi - c) * k);
+        let (ox0, ox1) = pr(px, -A, A);
+        let (oz0, oz1) = pr(pz, -A, A);
+        let (ix0, ix1) = (ox0.max(-S), ox1.min(S));
+        let (iz0, iz1) = (oz0.max(-S), oz1.min(S));
+        let full = howell_rect(-S - px, S - px, -S - pz, S - pz, HS);
+        let hidden = howell_rect(ix0 - px, ix1 - px, iz0 - pz, iz1 - pz, HS);
+        RHO * E * (full - hidden)
+    }
+
+    /// The EV/VE lines by similar triangles: occluder edge ±A seen past
+    /// source edge ±S lands at 2A ∓ S (k = HS/HO = 2) on the floor.
+    fn discontinuities(s: &Scene) -> DiscontinuitySet {
+        let mut d = DiscontinuitySet::empty(s.polygons.len());
+        d.sources = vec![1];
+        let k = HS / (HS - HO);
+        let mut lines = Vec::new();
+        for sa in [-A, A] {
+            for ss in [-S, S] {
+                // Line from source edge ss through occluder edge sa to y = 0.
+                lines.push(ss + (sa - ss) * k);
+            }
+        }
+        let frame = s.polygons[0].frame;
+        for &c in &lines {
+            for (a, b) in [
+                (DVec3::new(c, 0.0, -FLOOR), DVec3::new(c, 0.0, FLOOR)),
+                (DVec3::new(-FLOOR, 0.0, c), DVec3::new(FLOOR, 0.0, c)),
+            ] {
+                d.per_polygon[0].push(Segment {
+                    a: frame.to_local(a),
+                    b: frame.to_local(b),
+                    order: Order::D1,
+                    source: 1,
+                    occluder: 2,
+                });
+            }
+        }
+        d.orders = vec![Order::D1];
+        d
+    }
+
+    fn global(s: &Scene, t: &Tracer, d: &DiscontinuitySet, acc: Accuracy) -> GlobalSolution {
+        global_pass(s, t, Some(d), &GlobalOptions::with_accuracy(acc), &Control::default())
+            .expect("global pass")
+    }
+
+    fn opts(method: Method) -> LocalOptions {
+        LocalOptions {
+            method,
+            discontinuities: MeshDiscontinuities::All,
+            mesh: MeshOptions {
+                max_area_fraction: 1.0 / 1500.0,
+                max_triangles: 20_000,
+                ..Default::default()
+            },
+            adaptive_tolerance: None,
+            max_rounds: 1,
+        }
+    }
+
+    fn grid(n: usize) -> impl Iterator<Item = (f64, f64)> {
+        (0..=n).flat_map(move |i| {
+            (0..=n).map(move |j| {
+                let t = |k: usize| -FLOOR + 2.0 * FLOOR * k as f64 / n as f64;
+                (t(i), t(j))
+            })
+        })
+    }
+
+    fn max_error(l: &LocalSolution, n: usize) -> f64 {
+        grid(n)
+            .map(|(x, z)| {
+                let b = l.radiosity(0, DVec3::new(x, 0.0, z)).expect("on floor");
+                (b[0] - exact(x, z)).abs()
+            })
+            .fold(0.0, f64::max)
+    }
+
+    /// Grid resolution of the exactness checks (201 × 201 vertices).
+    const N: usize = 200;
+
+    #[test]
+    fn methods_c_and_d_match_the_exact_floor_from_a_low_global_solution() {
+        let s = scene();
+        let t = Tracer::new(&s);
+        let d = discontinuities(&s);
+        let g = global(&s, &t, &d, Accuracy::Low);
+        let peak = exact(0.0, 0.9_f64.min(1.0)).max(exact(1.5, 1.5)).max(
+            grid(40).map(|(x, z)| exact(x, z)).fold(0.0, f64::max),
+        );
+        let mut errs = Vec::new();
+        for m in [Method::A, Method::B, Method::C, Method::D] {
+            let l = local_pass(&s, &t, &g, Some(&d), &opts(m), &Control::default())
+                .expect("local pass");
+            let e = max_error(&l, N) / peak;
+            eprintln!(
+                "method {m:?}: max error {:.4}% of max ({} elements, {} shade calls, {} ff, {} vis, mesh {:.3}s shade {:.3}s)",
+                100.0 * e,
+                l.stats.elements,
+                l.stats.shading_calls,
+                l.stats.form_factors,
+                l.stats.visibility_terms,
+                l.stats.seconds_triangulation,
+                l.stats.seconds_shading
+            );
+            errs.push(e);
+        }
+        assert!(errs[2] < 0.005, "C: {}", errs[2]);
+        assert!(errs[3] < 0.005, "D: {}", errs[3]);
+        assert!(errs[0] > 2.0 * errs[2], "A should be worse: {errs:?}");
+        assert!(errs[1] > 2.0 * errs[2], "B should be worse: {errs:?}");
+    }
+
+    #[test]
+    fn true_shade_error_stays_under_the_bound() {
+        let s = scene();
+        let t = Tracer::new(&s);
+        let d = discontinuities(&s);
+        let g = global(&s, &t, &d, Accuracy::Low);
+        for m in [Method::A, Method::B, Method::C, Method::D] {
+            let shader = penumbra::local::Shader::new(&s, &t, &g, m);
+            let frame = s.polygons[0].frame;
+            let mut worst = 0.0f64;
+            for (x, z) in grid(50) {
+                let q = frame.to_local(DVec3::new(x, 0.0, z));
+                let b = shader.shade(0, q)[0];
+                let bound = shader.bound(0, q)[0];
+                let err = (b - exact(x, z)).abs();
+                worst = worst.max(err - bound);
+                assert!(
+                    err <= bound + 1e-6,
+                    "method {m:?} at ({x}, {z}): error {err} > bound {bound}"
+                );
+            }
+            eprintln!("method {m:?}: max(error − bound) = {worst:e}");
+        }
+    }
+
+    #[test]
+    fn interpolant_is_continuous_except_across_d0_edges_of_a_box() {
+        let mut s = Scene::new();
+        s.add_polygon(
+            &[
+                DVec3::new(-2.0, 0.0, -2.0),
+                DVec3::new(-2.0, 0.0, 2.0),
+                DVec3::new(2.0, 0.0, 2.0),
+                DVec3::new(2.0, 0.0, -2.0),
+            ],
+            Material::diffuse(Spectrum::splat(RHO)),
+        )
+        .expect("floor");
+        s.add_polygon(
+            &[
+                DVec3::new(-0.5, 3.0, -0.5),
+                DVec3::new(0.5, 3.0, -0.5),
+                DVec3::new(0.5, 3.0, 0.5),
+                DVec3::new(-0.5, 3.0, 0.5),
+            ],
+            Material::emitter(Spectrum::ONE),
+        )
+        .expect("source");
+        s.add_box(
+            DVec3::new(-0.4, 0.0, -0.4),
+            DVec3::new(0.4, 0.5, 0.4),
+            Material::diffuse(Spectrum::splat(0.3)),
+        )
+        .expect("box");
+        let t = Tracer::new(&s);
+        let mut d = DiscontinuitySet::empty(s.polygons.len());
+        d.sources = vec![1];
+        let f = s.polygons[0].frame;
+        let c = [(-0.4, -0.4), (0.4, -0.4), (0.4, 0.4), (-0.4, 0.4)];
+        for i in 0..4 {
+            let (a, b) = (c[i], c[(i + 1) % 4]);
+            d.per_polygon[0].push(Segment {
+                a: f.to_local(DVec3::new(a.0, 0.0, a.1)),
+                b: f.to_local(DVec3::new(b.0, 0.0, b.1)),
+                order: Order::D0,
+                source: 1,
+                occluder: 2,
+            });
+        }
+        let g = global(&s, &t, &d, Accuracy::Low);
+        let mut o = opts(Method::D);
+        o.mesh.max_area_fraction = 1.0 / 300.0;
+        let l = local_pass(&s, &t, &g, Some(&d), &o, &Control::default()).expect("local");
+        let p = &l.polygons[0];
+        let (mut d0_edges, mut jumps, mut smooth) = (0, 0, 0);
+        let half = [[0.5, 0.5, 0.0], [0.0, 0.5, 0.5], [0.5, 0.0, 0.5]];
+        for tr in 0..p.mesh.len() {
+            for e in 0..3 {
+                let Some(u) = p.mesh.neighbors[tr][e] else { continue };
+                let u = u as usize;
+                let tri = p.mesh.triangles[tr];
+                let (va, vb) = (tri[e], tri[(e + 1) % 3]);
+                // Compare at the quarter points of the shared edge.
+                let pa = p.mesh.vertices[va as usize];
+                let pb = p.mesh.vertices[vb as usize];
+                let mut diff = 0.0f64;
+                for w in [0.25, 0.5, 0.75] {
+                    let q: DVec2 = pa + (pb - pa) * w;
+                    let x = p.field.eval(tr, p.mesh.barycentric(tr, q));
+                    let y = p.field.eval(u, p.mesh.barycentric(u, q));
+                    diff = diff.max((x - y).abs().max_channel());
+                }
+                let _ = half;
+                if p.mesh.edge_class[tr][e] == EdgeClass::D0 {
+                    d0_edges += 1;
+                    if diff > 0.01 {
+                        jumps += 1;
+                    }
+                } else {
+                    smooth += 1;
+                    assert!(diff < 1e-9, "jump {diff} across a non-D0 edge");
+                }
+            }
+        }
+        assert!(smooth > 100);
+        assert!(d0_edges > 8, "D0 edges {d0_edges}");
+        assert_eq!(jumps, d0_edges, "every D0 edge should carry a jump");
+    }
+}

@@ -1,0 +1,432 @@
+//! The local pass driver (paper §6): per polygon a CDT of its outline, the
+//! chosen discontinuity segments and the corners of the global leaves; P2
+//! node values from [`Shader::shade`]; optional adaptive refinement.
+
+use super::adapt::{AdaptError, AdaptOptions, refine_adaptive};
+use super::element::QuadraticField;
+use super::mesh::{EdgeClass, MeshConstraint, MeshError, MeshOptions, PolygonMesh, build_mesh};
+use super::shade::{Method, Shader};
+use crate::control::{Cancelled, Control};
+use crate::disc::{DiscontinuitySet, Order};
+use crate::geom::{DVec2, DVec3};
+use crate::global::{GlobalError, GlobalOptions, GlobalSolution, global_pass};
+use crate::scene::{PolygonId, Scene, Spectrum};
+use crate::trace::Tracer;
+use rayon::prelude::*;
+use std::sync::atomic::Ordering;
+use std::time::Instant;
+
+/// Which discontinuity segments become mesh constraints.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum MeshDiscontinuities {
+    /// None: the mesh follows only the outline and the global leaves.
+    None,
+    /// D0 only (the value jumps there).
+    D0,
+    /// Every order.
+    #[default]
+    All,
+}
+
+/// Options of [`local_pass`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LocalOptions {
+    /// Shading method.
+    pub method: Method,
+    /// Which segments constrain the mesh.
+    pub discontinuities: MeshDiscontinuities,
+    /// Mesh options (its `max_triangles` is per polygon).
+    pub mesh: MeshOptions,
+    /// Adaptive refinement tolerance relative to the brightest exitance;
+    /// `None` disables refinement.
+    pub adaptive_tolerance: Option<f64>,
+    /// Most adaptive rounds.
+    pub max_rounds: usize,
+}
+
+impl Default for LocalOptions {
+    fn default() -> LocalOptions {
+        LocalOptions {
+            method: Method::D,
+            discontinuities: MeshDiscontinuities::All,
+            mesh: MeshOptions::default(),
+            adaptive_tolerance: None,
+            max_rounds: 4,
+        }
+    }
+}
+
+/// Errors of the local pass.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum LocalError {
+    /// The user cancelled.
+    #[error(transparent)]
+    Cancelled(#[from] Cancelled),
+    /// A polygon could not be meshed.
+    #[error("polygon {polygon}: {source}")]
+    Mesh {
+        /// The polygon.
+        polygon: PolygonId,
+        /// Why.
+        source: MeshError,
+    },
+    /// The global solution or discontinuities were made for another scene.
+    #[error("{what} covers {got} polygons but the scene has {expected}")]
+    Mismatch {
+        /// "global solution" or "discontinuity set".
+        what: &'static str,
+        /// Polygons in the scene.
+        expected: usize,
+        /// Polygons covered.
+        got: usize,
+    },
+    /// An option is out of range.
+    #[error("option `{name}`: {message}")]
+    InvalidOption {
+        /// The option.
+        name: &'static str,
+        /// What was expected and given.
+        message: String,
+    },
+}
+
+/// Counters and timings (paper Tables 1–3). Seconds are summed over
+/// polygons (CPU time of the parallel workers, not wall time), except
+/// `seconds_total`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct LocalStats {
+    /// Triangles (quadratic elements) over all polygons.
+    pub elements: usize,
+    /// P2 nodes over all polygons.
+    pub nodes: usize,
+    /// Shade calls (nodes and adaptive checks).
+    pub shading_calls: usize,
+    /// Point form factors recomputed.
+    pub form_factors: usize,
+    /// Visibility terms recomputed exactly.
+    pub visibility_terms: usize,
+    /// Constraint pieces the mesher could not insert.
+    pub lost_pieces: usize,
+    /// Meshing time.
+    pub seconds_triangulation: f64,
+    /// Shading time (including adaptive re-meshing).
+    pub seconds_shading: f64,
+    /// Wall time of the pass.
+    pub seconds_total: f64,
+}
+
+/// One polygon's result.
+#[derive(Clone, Debug)]
+pub struct PolygonSolution {
+    /// The mesh (polygon frame).
+    pub mesh: PolygonMesh,
+    /// The quadratic interpolant on it.
+    pub field: QuadraticField,
+}
+
+/// One quadratic element for export.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LocalTriangle {
+    /// Corners in the polygon's frame.
+    pub local: [DVec2; 3],
+    /// Corners in world space.
+    pub world: [DVec3; 3],
+    /// Corner values, then edge midpoints (edges 0→1, 1→2, 2→0).
+    pub values: [Spectrum; 6],
+    /// Edge classes (edge i from corner i to i+1).
+    pub edges: [EdgeClass; 3],
+}
+
+/// The local pass's result.
+#[derive(Clone, Debug)]
+pub struct LocalSolution {
+    /// The method used.
+    pub method: Method,
+    /// Per polygon (index = [`PolygonId`]).
+    pub polygons: Vec<PolygonSolution>,
+    /// Frames per polygon (to map world points).
+    pub frames: Vec<crate::geom::Frame>,
+    /// Statistics.
+    pub stats: LocalStats,
+}
+
+/// Runs the local pass over every polygon (parallel over polygons; the
+/// result does not depend on the thread count).
+pub fn local_pass(
+    scene: &Scene,
+    tracer: &Tracer,
+    global: &GlobalSolution,
+    discontinuities: Option<&DiscontinuitySet>,
+    options: &LocalOptions,
+    control: &Control,
+) -> Result<LocalSolution, LocalError> {
+    let start = Instant::now();
+    let n = scene.polygons.len();
+    if global.hierarchy.trees.len() != n {
+        return Err(LocalError::Mismatch {
+            what: "global solution",
+            expected: n,
+            got: global.hierarchy.trees.len(),
+        });
+    }
+    if let Some(t) = options.adaptive_tolerance {
+        if !(t > 0.0 && t.is_finite()) {
+            return Err(LocalError::InvalidOption {
+                name: "adaptive_tolerance",
+                message: format!("expected a finite value > 0, got {t}"),
+            });
+        }
+    }
+    let shader = Shader::new(scene, tracer, global, options.method);
+    let tol_abs = options
+        .adaptive_tolerance
+        .map(|t| t * scene.brightest_exitance());
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let results: Vec<(PolygonSolution, f64, f64, usize)> = (0..n)
+        .into_par_iter()
+        .map(|id| {
+            control.check()?;
+            let r = mesh_polygon(scene, global, discontinuities, options, tol_abs, &shader, id, control);
+            let d = done.fetch_add(1, Ordering::Relaxed) + 1;
+            control.progress("local pass", d as u64, Some(n as u64));
+            r
+        })
+        .collect::<Result<_, LocalError>>()?;
+    let mut stats = LocalStats::default();
+    let mut polygons = Vec::with_capacity(n);
+    for (p, tm, ts, _) in results {
+        stats.elements += p.mesh.len();
+        stats.nodes += p.field.values.len();
+        stats.lost_pieces += p.mesh.stats.lost_pieces;
+        stats.seconds_triangulation += tm;
+        stats.seconds_shading += ts;
+        polygons.push(p);
+    }
+    stats.shading_calls = shader.counters.calls.load(Ordering::Relaxed);
+    stats.form_factors = shader.counters.form_factors.load(Ordering::Relaxed);
+    stats.visibility_terms = shader.counters.visibility.load(Ordering::Relaxed);
+    stats.seconds_total = start.elapsed().as_secs_f64();
+    Ok(LocalSolution {
+        method: options.method,
+        polygons,
+        frames: scene.polygons.iter().map(|p| p.frame).collect(),
+        stats,
+    })
+}
+
+/// The mesh constraints of polygon `id` under `mode`.
+pub fn constraints_for(
+    discontinuities: Option<&DiscontinuitySet>,
+    mode: MeshDiscontinuities,
+    id: PolygonId,
+) -> Vec<MeshConstraint> {
+    let Some(d) = discontinuities else {
+        return Vec::new();
+    };
+    d.segments(id)
+        .iter()
+        .filter(|s| match mode {
+            MeshDiscontinuities::None => false,
+            MeshDiscontinuities::D0 => s.order == Order::D0,
+            MeshDiscontinuities::All => true,
+        })
+        .map(MeshConstraint::from_segment)
+        .collect()
+}
+
+#[allow(clippy::too_many_arguments)]
+fn mesh_polygon(
+    scene: &Scene,
+    global: &GlobalSolution,
+    discontinuities: Option<&DiscontinuitySet>,
+    options: &LocalOptions,
+    tol_abs: Option<f64>,
+    shader: &Shader<'_>,
+    id: PolygonId,
+    control: &Control,
+) -> Result<(PolygonSolution, f64, f64, usize), LocalError> {
+    let outline = &scene.polygons[id].outline;
+    let constraints = constraints_for(discontinuities, options.discontinuities, id);
+    let tree = &global.hierarchy.trees[id];
+    let mut points: Vec<DVec2> = tree
+        .leaves()
+        .flat_map(|i| tree.nodes[i as usize].region.points.iter().copied())
+        .collect();
+    points.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
+    points.dedup();
+    let shade = |p: DVec2, h: super::element::SideHint| {
+        shader.shade(id, if h.on_d0 { h.interior } else { p })
+    };
+    let mesh_err = |source| LocalError::Mesh {
+        polygon: id,
+        source,
+    };
+    match tol_abs {
+        None => {
+            let t0 = Instant::now();
+            let mesh = build_mesh(outline, &constraints, &points, &options.mesh).map_err(mesh_err)?;
+            let tm = t0.elapsed().as_secs_f64();
+            let t1 = Instant::now();
+            let field = QuadraticField::build(&mesh, shade);
+            let calls = field.values.len();
+            Ok((PolygonSolution { mesh, field }, tm, t1.elapsed().as_secs_f64(), calls))
+        }
+        Some(tolerance) => {
+            let t0 = Instant::now();
+            let a = refine_adaptive(
+                outline,
+                &constraints,
+                &points,
+                &AdaptOptions {
+                    tolerance,
+                    max_rounds: options.max_rounds.max(1),
+                    mesh: options.mesh,
+                },
+                control,
+                shade,
+            )
+            .map_err(|e| match e {
+                AdaptError::Mesh(m) => mesh_err(m),
+                AdaptError::Cancelled(c) => LocalError::Cancelled(c),
+            })?;
+            let calls = a.shading_calls;
+            Ok((
+                PolygonSolution {
+                    mesh: a.mesh,
+                    field: a.field,
+                },
+                0.0,
+                t0.elapsed().as_secs_f64(),
+                calls,
+            ))
+        }
+    }
+}
+
+impl LocalSolution {
+    /// The interpolated radiosity at world point `p` of polygon `id`
+    /// (projected onto its plane); `None` outside the polygon or for an
+    /// unknown id.
+    pub fn radiosity(&self, id: PolygonId, p: DVec3) -> Option<Spectrum> {
+        let s = self.polygons.get(id)?;
+        let q = self.frames[id].to_local(p);
+        s.field.eval_at(&s.mesh, q)
+    }
+
+    /// The elements of polygon `id` (empty for an unknown id).
+    pub fn triangles(&self, id: PolygonId) -> Vec<LocalTriangle> {
+        let Some(s) = self.polygons.get(id) else {
+            return Vec::new();
+        };
+        let f = self.frames[id];
+        (0..s.mesh.len())
+            .map(|t| {
+                let local = s.mesh.triangle_points(t);
+                LocalTriangle {
+                    local,
+                    world: local.map(|p| f.to_world(p)),
+                    values: s.field.element(t),
+                    edges: s.mesh.edge_class[t],
+                }
+            })
+            .collect()
+    }
+
+    /// The Shade error bound (eqs. 2–4 for this solution's method) at world
+    /// point `p` of polygon `id`, evaluated directly at the point. Needs the
+    /// inputs of the pass, which the solution does not keep.
+    pub fn radiosity_bound(
+        &self,
+        scene: &Scene,
+        tracer: &Tracer,
+        global: &GlobalSolution,
+        id: PolygonId,
+        p: DVec3,
+    ) -> Spectrum {
+        let Some(f) = self.frames.get(id) else {
+            return Spectrum::ZERO;
+        };
+        Shader::new(scene, tracer, global, self.method).bound(id, f.to_local(p))
+    }
+
+    /// A display mesh: every element split into `subdivisions²` flat
+    /// triangles with the interpolant at their corners (linear RGB).
+    /// Returns world positions, colours and triangles; vertices are not
+    /// shared between elements (so D0 jumps stay sharp).
+    pub fn display_mesh(
+        &self,
+        subdivisions: usize,
+    ) -> (Vec<DVec3>, Vec<Spectrum>, Vec<[u32; 3]>) {
+        let k = subdivisions.max(1);
+        let mut pos = Vec::new();
+        let mut col = Vec::new();
+        let mut tris = Vec::new();
+        for (id, s) in self.polygons.iter().enumerate() {
+            let f = self.frames[id];
+            for t in 0..s.mesh.len() {
+                let p = s.mesh.triangle_points(t);
+                let base = pos.len() as u32;
+                // Lattice points (i, j) with i + j ≤ k.
+                let index = |i: usize, j: usize| base + (i * (2 * k + 3 - i) / 2 + j) as u32;
+                for i in 0..=k {
+                    for j in 0..=(k - i) {
+                        let b1 = i as f64 / k as f64;
+                        let b2 = j as f64 / k as f64;
+                        let b = [1.0 - b1 - b2, b1, b2];
+                        let q = p[0] * b[0] + p[1] * b[1] + p[2] * b[2];
+                        pos.push(f.to_world(q));
+                        col.push(s.field.eval(t, b));
+                    }
+                }
+                for i in 0..k {
+                    for j in 0..(k - i) {
+                        tris.push([index(i, j), index(i + 1, j), index(i, j + 1)]);
+                        if j + 1 < k - i {
+                            tris.push([index(i + 1, j), index(i + 1, j + 1), index(i, j + 1)]);
+                        }
+                    }
+                }
+            }
+        }
+        (pos, col, tris)
+    }
+}
+
+/// Options of [`solve`].
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SolveOptions {
+    /// Global pass options.
+    pub global: GlobalOptions,
+    /// Local pass options.
+    pub local: LocalOptions,
+}
+
+/// Errors of [`solve`].
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SolveError {
+    /// The global pass failed.
+    #[error("global pass: {0}")]
+    Global(#[from] GlobalError),
+    /// The local pass failed.
+    #[error("local pass: {0}")]
+    Local(#[from] LocalError),
+}
+
+/// Tracer + global pass + local pass in one call.
+///
+/// Discontinuity location (`crate::disc`) has no driver on main yet, so the
+/// caller passes the [`DiscontinuitySet`] (or `None` for plain meshing);
+/// once `disc::locate` exists this should call it when `None` is given.
+pub fn solve(
+    scene: &Scene,
+    discontinuities: Option<&DiscontinuitySet>,
+    options: &SolveOptions,
+    control: &Control,
+) -> Result<(GlobalSolution, LocalSolution), SolveError> {
+    let tracer = Tracer::new(scene);
+    let global = global_pass(scene, &tracer, discontinuities, &options.global, control)?;
+    let local = local_pass(scene, &tracer, &global, discontinuities, &options.local, control)?;
+    Ok((global, local))
+}

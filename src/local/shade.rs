@@ -1,0 +1,285 @@
+//! The paper's Shade (Figure 5) over a global solution, for shading methods
+//! A–D, and the per-point error bounds of eqs. 2–4.
+
+use super::visible::visible_form_factor;
+use crate::formfactor::point_polygon;
+use crate::geom::{DVec2, DVec3};
+use crate::global::{GlobalSolution, Link, NodeIndex, NodeRef, Tree};
+use crate::scene::{Polygon, PolygonId, Scene, Spectrum};
+use crate::trace::Tracer;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// How Shade evaluates a point (paper §6).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Method {
+    /// The radiosity of the global leaf holding the point (averaged on leaf
+    /// boundaries).
+    A,
+    /// Point form factors recomputed at the point, the links' stored
+    /// visibility.
+    B,
+    /// Point form factors to the visible part of every source (exact
+    /// visibility from the point).
+    C,
+    /// C for links from primary sources, B for the others (the paper's
+    /// choice).
+    #[default]
+    D,
+}
+
+impl Method {
+    /// Parses "a".."d" (case-insensitive).
+    pub fn parse(s: &str) -> Option<Method> {
+        match s.to_ascii_lowercase().as_str() {
+            "a" => Some(Method::A),
+            "b" => Some(Method::B),
+            "c" => Some(Method::C),
+            "d" => Some(Method::D),
+            _ => None,
+        }
+    }
+}
+
+/// Counters of shading work (paper Tables 1–3); atomics so parallel shading
+/// can share one, sums of integers so the totals are deterministic.
+#[derive(Debug, Default)]
+pub struct ShadeCounters {
+    /// Shade calls.
+    pub calls: AtomicUsize,
+    /// Point form factors recomputed (methods B, D).
+    pub form_factors: AtomicUsize,
+    /// Visibility terms recomputed (visible form factors, methods C, D).
+    pub visibility: AtomicUsize,
+}
+
+/// Shade over one global solution.
+pub struct Shader<'a> {
+    scene: &'a Scene,
+    tracer: &'a Tracer,
+    global: &'a GlobalSolution,
+    method: Method,
+    /// Work counters.
+    pub counters: ShadeCounters,
+}
+
+/// The transfer a link contributes at a point, with what the bounds need.
+struct Transfer {
+    /// F(x, source)·V as used.
+    fv: f64,
+    /// Point form factor F_xs (unoccluded).
+    f: f64,
+    /// Visibility used (link's V or recomputed V_xs).
+    v: f64,
+    /// Whether V was recomputed exactly.
+    exact: bool,
+}
+
+impl<'a> Shader<'a> {
+    /// A shader for `method`.
+    pub fn new(
+        scene: &'a Scene,
+        tracer: &'a Tracer,
+        global: &'a GlobalSolution,
+        method: Method,
+    ) -> Shader<'a> {
+        Shader {
+            scene,
+            tracer,
+            global,
+            method,
+            counters: ShadeCounters::default(),
+        }
+    }
+
+    /// The method.
+    pub fn method(&self) -> Method {
+        self.method
+    }
+
+    fn tree(&self, id: PolygonId) -> Option<&'a Tree> {
+        self.global.hierarchy.trees.get(id)
+    }
+
+    fn tol(tree: &Tree) -> f64 {
+        1e-9 * tree.nodes[0].region.size()
+    }
+
+    /// B(x) at the local point `q` of polygon `id`: E + ρ Σ over the links on
+    /// the root → leaf path (both children averaged on a shared boundary).
+    /// Zero for an unknown id.
+    pub fn shade(&self, id: PolygonId, q: DVec2) -> Spectrum {
+        self.counters.calls.fetch_add(1, Ordering::Relaxed);
+        let Some(tree) = self.tree(id) else {
+            return Spectrum::ZERO;
+        };
+        let emission = self.global.emission[id];
+        if self.method == Method::A {
+            return self
+                .global
+                .radiosity_local(id, q)
+                .unwrap_or(Spectrum::ZERO);
+        }
+        let x = tree.frame.to_world(q);
+        let n = tree.frame.n;
+        let mut sum = self.gather(tree, 0, q, x, n);
+        // Occluded initial links to primary sources: the global pass's
+        // sampling found them blocked; exact visibility may disagree.
+        if matches!(self.method, Method::C | Method::D) {
+            for l in self.occluded_links(id) {
+                if let Some(t) = self.transfer(l, x, n, true) {
+                    sum += self.source_radiosity(l.source) * t.fv;
+                }
+            }
+        }
+        emission + self.global.reflectance[id] * sum
+    }
+
+    fn occluded_links(&self, id: PolygonId) -> impl Iterator<Item = &'a Link> + 'a {
+        self.global
+            .occluded_primary
+            .iter()
+            .filter(move |l| l.receiver.polygon == id)
+    }
+
+    fn gather(&self, tree: &Tree, i: NodeIndex, q: DVec2, x: DVec3, n: DVec3) -> Spectrum {
+        let node = &tree.nodes[i as usize];
+        let mut s = Spectrum::ZERO;
+        for l in &node.links {
+            let exact = match self.method {
+                Method::C => true,
+                Method::D => self.is_primary(l.source.polygon),
+                _ => false,
+            };
+            if let Some(t) = self.transfer(l, x, n, exact) {
+                s += self.source_radiosity(l.source) * t.fv;
+            }
+        }
+        if let (Some([a, b]), Some(cut)) = (node.children, node.cut) {
+            let d = cut.signed_distance(q);
+            let tol = Self::tol(tree);
+            s += if d.abs() <= tol {
+                (self.gather(tree, a, q, x, n) + self.gather(tree, b, q, x, n)) * 0.5
+            } else if d > 0.0 {
+                self.gather(tree, a, q, x, n)
+            } else {
+                self.gather(tree, b, q, x, n)
+            };
+        }
+        s
+    }
+
+    fn is_primary(&self, p: PolygonId) -> bool {
+        self.global.primary_sources.binary_search(&p).is_ok()
+    }
+
+    fn source_radiosity(&self, s: NodeRef) -> Spectrum {
+        self.global.node_radiosity(s).unwrap_or(Spectrum::ZERO)
+    }
+
+    /// The source node as a polygon (for the visible form factor).
+    fn source_polygon(&self, s: NodeRef) -> Option<Polygon> {
+        let tree = self.tree(s.polygon)?;
+        let node = tree.nodes.get(s.node as usize)?;
+        let vertices = tree.world_outline(s.node);
+        let material = self.scene.polygons.get(s.polygon)?.material;
+        Some(Polygon {
+            centroid: tree.frame.to_world(node.region.centroid()),
+            vertices,
+            frame: tree.frame,
+            outline: node.region.clone(),
+            area: node.area,
+            material,
+        })
+    }
+
+    fn transfer(&self, l: &Link, x: DVec3, n: DVec3, exact: bool) -> Option<Transfer> {
+        if exact {
+            let src = self.source_polygon(l.source)?;
+            self.counters.visibility.fetch_add(1, Ordering::Relaxed);
+            let r = 1e-7 * self.tracer.scene_size().max(f64::MIN_POSITIVE);
+            let f = self.tree(l.receiver.polygon)?.frame;
+            let patch = [x + f.u * r, x + f.v * r, x - (f.u + f.v) * r];
+            let ids = self.tracer.shaft_candidates(
+                &patch,
+                &src.vertices,
+                &[l.receiver.polygon, l.source.polygon],
+            );
+            let occ: Vec<&[DVec3]> = ids
+                .iter()
+                .filter_map(|&k| self.scene.polygons.get(k))
+                .map(|p| p.vertices.as_slice())
+                .collect();
+            let vf = visible_form_factor(x, n, &src, &occ);
+            Some(Transfer {
+                fv: vf.visible,
+                f: vf.unoccluded,
+                v: vf.visibility(),
+                exact: true,
+            })
+        } else {
+            let tree = self.tree(l.source.polygon)?;
+            let outline = tree.world_outline(l.source.node);
+            self.counters.form_factors.fetch_add(1, Ordering::Relaxed);
+            let f = point_polygon(x, n, &outline, tree.frame.n);
+            Some(Transfer {
+                fv: f * l.v,
+                f,
+                v: l.v,
+                exact: false,
+            })
+        }
+    }
+
+    /// The error bound of Shade at the local point `q` of polygon `id`: the
+    /// sum over the contributing links on the path (ties on a cut go left)
+    /// of eq. 2 (method A: ρ (B_s^max F^max V^max − B_s^min F^min V^min)),
+    /// eq. 3 (B, and D's secondary links: ρ F_xs (B_s^max V^max − B_s^min
+    /// V^min)) or eq. 4 (C, D's primary links: ρ F_xs V_xs (B_s^max −
+    /// B_s^min)), evaluated at the point.
+    pub fn bound(&self, id: PolygonId, q: DVec2) -> Spectrum {
+        let Some(tree) = self.tree(id) else {
+            return Spectrum::ZERO;
+        };
+        let x = tree.frame.to_world(q);
+        let n = tree.frame.n;
+        let rho = self.global.reflectance[id];
+        let mut sum = Spectrum::ZERO;
+        let range = |s: NodeRef| {
+            self.global
+                .hierarchy
+                .node(s)
+                .map_or((Spectrum::ZERO, Spectrum::ZERO), |nd| (nd.b_min, nd.b_max))
+        };
+        let mut add = |l: &Link, exact: bool| {
+            let (bmin, bmax) = range(l.source);
+            match self.method {
+                Method::A => {
+                    sum += bmax * (l.f_max * l.v_max) - bmin * (l.f_min * l.v_min);
+                }
+                _ => {
+                    if let Some(t) = self.transfer(l, x, n, exact) {
+                        sum += if t.exact {
+                            (bmax - bmin) * (t.f * t.v)
+                        } else {
+                            (bmax * l.v_max - bmin * l.v_min) * t.f
+                        };
+                    }
+                }
+            }
+        };
+        for l in self.global.path_links(id, q) {
+            let exact = match self.method {
+                Method::C => true,
+                Method::D => self.is_primary(l.source.polygon),
+                _ => false,
+            };
+            add(l, exact);
+        }
+        if matches!(self.method, Method::C | Method::D) {
+            for l in self.occluded_links(id) {
+                add(l, true);
+            }
+        }
+        rho * sum
+    }
+}
