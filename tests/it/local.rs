@@ -1080,7 +1080,6 @@ mod pass {
         let l = local_pass(&s, &t, &g, Some(&d), &o, &Control::default()).expect("local");
         let p = &l.polygons[0];
         let (mut d0_edges, mut jumps, mut smooth) = (0, 0, 0);
-        let half = [[0.5, 0.5, 0.0], [0.0, 0.5, 0.5], [0.5, 0.0, 0.5]];
         for tr in 0..p.mesh.len() {
             for e in 0..3 {
                 let Some(u) = p.mesh.neighbors[tr][e] else { continue };
@@ -1097,10 +1096,9 @@ mod pass {
                     let y = p.field.eval(u, p.mesh.barycentric(u, q));
                     diff = diff.max((x - y).abs().max_channel());
                 }
-                let _ = half;
                 if p.mesh.edge_class[tr][e] == EdgeClass::D0 {
                     d0_edges += 1;
-                    if diff > 0.01 {
+                    if diff > 1e-4 {
                         jumps += 1;
                     }
                 } else {
