@@ -103,8 +103,19 @@ fn save_image(ctx: &ScriptContext, img: &Image, path: &str, map: Map) -> RhaiRes
     if let Some(t) = o.choice("tonemap", &Tonemap::NAMES)? {
         s.tonemap = Tonemap::parse(&t).unwrap_or_default();
     }
-    let resolved = ctx.resolve_write(path).map_err(|e| lib_error(call, e))?;
+    let resolved = writable(ctx, call, path)?;
     img.save(&resolved, &s).map_err(|e| lib_error(call, e))
+}
+
+/// The sandboxed path for writing `path`, its folder created.
+fn writable(ctx: &ScriptContext, call: &str, path: &str) -> RhaiResult<std::path::PathBuf> {
+    let resolved = ctx.resolve_write(path).map_err(|e| lib_error(call, e))?;
+    if let Some(dir) = resolved.parent() {
+        std::fs::create_dir_all(dir).map_err(|e| {
+            runtime_error(format!("{call}: cannot create the folder {}: {e}", dir.display()))
+        })?;
+    }
+    Ok(resolved)
 }
 
 fn numbers(v: &Dynamic, what: &str) -> RhaiResult<Vec<f64>> {
@@ -247,7 +258,7 @@ pub fn register(engine: &mut Engine, ctx: &ScriptContext) {
         .with_comments(["/// Draws the plot into a PNG file."])
         .with_params_info(["path: &str", "()"])
         .register_into_engine(engine, move |p: &mut PlotHandle, path: &str| -> RhaiResult<()> {
-            let resolved = c.resolve_write(path).map_err(|e| lib_error("save", e))?;
+            let resolved = writable(&c, "save", path)?;
             crate::render::plot(&p.0, &resolved).map_err(|e| lib_error("save", e))
         });
 }
