@@ -24,7 +24,9 @@ pub enum CameraError {
     #[error("camera eye and target coincide at {0:?}; expected distinct points")]
     NoDirection([f64; 3]),
     /// The up vector is zero or parallel to the view direction.
-    #[error("camera up {0:?} is zero or parallel to the view direction; expected a vector across it")]
+    #[error(
+        "camera up {0:?} is zero or parallel to the view direction; expected a vector across it"
+    )]
     BadUp([f64; 3]),
     /// Field of view outside (0, 180) degrees.
     #[error("camera fov is {0} degrees; expected a horizontal angle in (0, 180)")]
@@ -67,8 +69,6 @@ pub(crate) struct CameraBasis {
     pub forward: DVec3,
     pub right: DVec3,
     pub up: DVec3,
-    /// Half-width of the image plane at distance 1.
-    pub half_w: f64,
     /// World units on the image plane (distance 1) per pixel.
     pub pixel: f64,
     pub width: f64,
@@ -131,13 +131,14 @@ impl Camera {
         }
         let d = self.target - self.eye;
         let len = d.length();
-        if !(len > 0.0) || len <= 1e-12 * self.eye.length().max(self.target.length()) {
+        if len.is_nan() || len <= 0.0 || len <= 1e-12 * self.eye.length().max(self.target.length())
+        {
             return Err(CameraError::NoDirection(arr(self.eye)));
         }
         let forward = d / len;
         let r = forward.cross(self.up);
         let ul = self.up.length();
-        if !(ul > 0.0) || r.length() <= 1e-9 * ul {
+        if ul.is_nan() || ul <= 0.0 || r.length() <= 1e-9 * ul {
             return Err(CameraError::BadUp(arr(self.up)));
         }
         let right = r.normalize();
@@ -149,7 +150,6 @@ impl Camera {
             forward,
             right,
             up,
-            half_w,
             pixel: 2.0 * half_w / width,
             width,
             height: f64::from(self.height),
@@ -182,7 +182,7 @@ impl CameraBasis {
     pub fn project(&self, p: DVec3) -> Option<(DVec2, f64)> {
         let d = p - self.eye;
         let z = d.dot(self.forward);
-        if !(z > 0.0) {
+        if z.is_nan() || z <= 0.0 {
             return None;
         }
         let x = d.dot(self.right) / z;

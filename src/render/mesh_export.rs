@@ -52,7 +52,9 @@ pub struct MeshSaveOptions {
 #[non_exhaustive]
 pub enum MeshError {
     /// Unsupported extension.
-    #[error("cannot tell the mesh format of {path:?}: extension {ext:?}; expected one of {valid:?}")]
+    #[error(
+        "cannot tell the mesh format of {path:?}: extension {ext:?}; expected one of {valid:?}"
+    )]
     Extension {
         /// The path.
         path: String,
@@ -102,7 +104,9 @@ impl DisplayMesh {
             return Err(MeshError::Invalid(format!("vertex {i} is not finite")));
         }
         if let Some(i) = self.radiosity.iter().position(|b| !b.is_finite()) {
-            return Err(MeshError::Invalid(format!("radiosity of vertex {i} is not finite")));
+            return Err(MeshError::Invalid(format!(
+                "radiosity of vertex {i} is not finite"
+            )));
         }
         if let Some((t, _)) = self
             .triangles
@@ -239,6 +243,15 @@ fn accessor(
     }
 }
 
+/// The material extension block holding only `KHR_materials_unlit`, built
+/// field by field because other gltf-json features may add fields.
+#[allow(clippy::field_reassign_with_default)]
+fn unlit_extension() -> json::extensions::material::Material {
+    let mut m = json::extensions::material::Material::default();
+    m.unlit = Some(json::extensions::material::Unlit {});
+    m
+}
+
 /// The GLB container: header, JSON chunk (space padded), BIN chunk (zero
 /// padded), every chunk 4-byte aligned.
 fn glb_bytes(mesh: &DisplayMesh, colours: &[[f32; 3]]) -> Result<Vec<u8>, String> {
@@ -266,7 +279,7 @@ fn glb_bytes(mesh: &DisplayMesh, colours: &[[f32; 3]]) -> Result<Vec<u8>, String
         }
     }
     let bin_len = bin.len();
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
 
@@ -314,16 +327,20 @@ fn glb_bytes(mesh: &DisplayMesh, colours: &[[f32; 3]]) -> Result<Vec<u8>, String
     );
     let positions = root.push(accessor(pv, n, C::F32, T::Vec3, Some((lo, hi))));
     let colour_acc = root.push(accessor(cv, n, C::F32, T::Vec3, None));
-    let indices = root.push(accessor(iv, mesh.triangles.len() * 3, C::U32, T::Scalar, None));
+    let indices = root.push(accessor(
+        iv,
+        mesh.triangles.len() * 3,
+        C::U32,
+        T::Scalar,
+        None,
+    ));
+    let unlit = unlit_extension();
     let material = root.push(json::Material {
         pbr_metallic_roughness: json::material::PbrMetallicRoughness {
             metallic_factor: json::material::StrengthFactor(0.0),
             ..Default::default()
         },
-        extensions: Some(json::extensions::material::Material {
-            unlit: Some(json::extensions::material::Unlit {}),
-            ..Default::default()
-        }),
+        extensions: Some(unlit),
         ..Default::default()
     });
     let mut attributes = BTreeMap::new();
@@ -357,11 +374,12 @@ fn glb_bytes(mesh: &DisplayMesh, colours: &[[f32; 3]]) -> Result<Vec<u8>, String
     root.scene = Some(json::Index::new(0));
 
     let mut js = root.to_vec().map_err(|e| e.to_string())?;
-    while js.len() % 4 != 0 {
+    while !js.len().is_multiple_of(4) {
         js.push(b' ');
     }
     let total = 12 + 8 + js.len() + 8 + bin.len();
-    let total = u32::try_from(total).map_err(|_| "the mesh exceeds the 4 GiB GLB limit".to_string())?;
+    let total =
+        u32::try_from(total).map_err(|_| "the mesh exceeds the 4 GiB GLB limit".to_string())?;
     let mut out = Vec::with_capacity(total as usize);
     out.extend_from_slice(b"glTF");
     out.extend_from_slice(&2u32.to_le_bytes());

@@ -24,10 +24,10 @@ mod oracle {
             if id == DUMMY || ignore.contains(&(id as usize)) {
                 continue;
             }
-            if let Some(t) = tr.set.intersect(k, origin, dir, t_min, t_max) {
-                if best.is_none_or(|b| (t, id) < b) {
-                    best = Some((t, id));
-                }
+            if let Some(t) = tr.set.intersect(k, origin, dir, t_min, t_max)
+                && best.is_none_or(|b| (t, id) < b)
+            {
+                best = Some((t, id));
             }
         }
         best.map(|(t, id)| (t, id as usize))
@@ -122,7 +122,7 @@ proptest! {
         for _ in 0..60 {
             let o = v(rng.f(-2.0, 12.0), rng.f(-2.0, 12.0), rng.f(-2.0, 12.0));
             let e = v(rng.f(-2.0, 12.0), rng.f(-2.0, 12.0), rng.f(-2.0, 12.0));
-            let ignore: Vec<usize> = if tr.len() > 0 && rng.f(0.0, 1.0) < 0.3 {
+            let ignore: Vec<usize> = if !tr.is_empty() && rng.f(0.0, 1.0) < 0.3 {
                 vec![(rng.f(0.0, tr.len() as f64) as usize).min(tr.len() - 1)]
             } else {
                 vec![]
@@ -216,5 +216,29 @@ fn prim_test_matches_frame_and_outline() {
                 assert_eq!(got, None);
             }
         }
+    }
+}
+
+#[test]
+fn negative_zero_directions_hit() {
+    // Regression: −0.0 direction components made obvhs miss every box.
+    let mut s = Scene::new();
+    s.add_room(v(0.0, 0.0, 0.0), v(4.0, 3.0, 5.0), grey())
+        .unwrap();
+    let tr = Tracer::new(&s);
+    for d in [
+        -DVec3::X,
+        -DVec3::Y,
+        -DVec3::Z,
+        DVec3::X,
+        DVec3::Y,
+        DVec3::Z,
+    ] {
+        let h = tr.closest_hit(v(1.0, 1.0, 1.0), d, f64::INFINITY, &[]);
+        assert_eq!(
+            h.map(|h| h.polygon),
+            oracle::closest_hit(&tr, v(1.0, 1.0, 1.0), d, f64::INFINITY, &[]).map(|h| h.1)
+        );
+        assert!(h.is_some());
     }
 }
