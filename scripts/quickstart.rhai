@@ -1,5 +1,6 @@
-// penumbra quickstart: a small room lit by a ceiling panel, with a box.
-// Run it with:  cargo run --release -- run scripts/quickstart.rhai
+// penumbra quickstart: a small room lit by a ceiling panel, with a box;
+// solves the global pass, renders out/quickstart.png and prints the
+// statistics.  Run it with:  cargo run --release -- run scripts/quickstart.rhai
 
 import "shapes" as shapes;
 
@@ -13,11 +14,17 @@ let room = s.add_room(vec3(-2, 0, -2.5), vec3(2, 3, 2.5), walls);
 let lamp = shapes::light_panel(s, [0.0, 2.999, 0.0], 1.0, [30.0, 30.0, 30.0]);
 // A box on the floor.
 let cube = s.add_box([-0.5, 0.0, -0.5], [0.5, 1.0, 0.5], red);
-
-let b = s.bounds();
 print(`${s}`);
-print(`polygons:  ${s.polygon_count()}`);
-print(`emitters:  ${s.emitters()}`);
-print(`bounds:    ${b.min} .. ${b.max} (diagonal ${b.size} m)`);
-print(`area:      ${s.total_area()} m²`);
-print(`light:     polygon ${lamp}, normal ${s.polygon(lamp).normal}`);
+
+// Discontinuities from the lamp, then hierarchical radiosity on them.
+let d = discontinuities(s, #{ sources: [lamp] });
+print(`discontinuities: ${d.count()} (D0 ${d.count("D0")}, D1 ${d.count("D1")}, D2 ${d.count("D2")})`);
+let g = global_pass(s, #{ accuracy: "medium", discontinuities: d });
+print(`floor average radiosity: ${g.average_radiosity(room[0])}`);
+
+let st = g.stats();
+for k in st.keys() { print(`  ${k}: ${st[k]}`); }
+
+let cam = camera(#{ eye: [1.6, 1.7, 2.3], target: [0.0, 0.6, 0.0], fov: 70, width: 320, height: 240 });
+g.render(cam, #{ samples: 4, overlay: "discontinuities" }).save(out_path("quickstart.png"));
+print("wrote out/quickstart.png");

@@ -63,7 +63,12 @@ fn parse_order(call: &str, v: &Dynamic) -> RhaiResult<Order> {
 
 /// The primary sources of option `key`: `"emitters"` (None) or an array of
 /// ids.
-pub fn read_sources(o: &Options, call: &str, key: &str, n: usize) -> RhaiResult<Option<Vec<PolygonId>>> {
+pub fn read_sources(
+    o: &Options,
+    call: &str,
+    key: &str,
+    n: usize,
+) -> RhaiResult<Option<Vec<PolygonId>>> {
     let Some(v) = o.dynamic(key) else {
         return Ok(None);
     };
@@ -107,7 +112,11 @@ pub fn run_locate(
     })
 }
 
-fn discontinuities(ctx: &ScriptContext, s: &super::SceneHandle, map: Map) -> RhaiResult<DiscHandle> {
+fn discontinuities(
+    ctx: &ScriptContext,
+    s: &super::SceneHandle,
+    map: Map,
+) -> RhaiResult<DiscHandle> {
     let call = "discontinuities";
     let o = Options::new(call, map, &["sources", "orders", "length_tolerance"])?;
     let scene = s.snapshot();
@@ -137,8 +146,14 @@ fn segments(d: &DiscHandle, id: i64) -> RhaiResult<Array> {
         .iter()
         .map(|s| {
             let mut m = Map::new();
-            m.insert("a".into(), Dynamic::from_array(point_to_array(frame.to_world(s.a))));
-            m.insert("b".into(), Dynamic::from_array(point_to_array(frame.to_world(s.b))));
+            m.insert(
+                "a".into(),
+                Dynamic::from_array(point_to_array(frame.to_world(s.a))),
+            );
+            m.insert(
+                "b".into(),
+                Dynamic::from_array(point_to_array(frame.to_world(s.b))),
+            );
             m.insert("order".into(), s.order.name().into());
             m.insert("source".into(), Dynamic::from_int(s.source as i64));
             m.insert("occluder".into(), Dynamic::from_int(s.occluder as i64));
@@ -156,7 +171,10 @@ fn stats(d: &DiscHandle) -> Map {
     m.insert("sources".into(), int(d.set.sources.len()));
     m.insert("discontinuity_segments".into(), int(d.set.count()));
     for o in [Order::D0, Order::D1, Order::D2] {
-        m.insert(format!("{}_segments", o.name()).into(), int(d.set.count_order(o)));
+        m.insert(
+            format!("{}_segments", o.name()).into(),
+            int(d.set.count_order(o)),
+        );
     }
     m.insert("wedges_tried".into(), int(s.wedges_tried));
     m.insert("wedges_valid".into(), int(s.wedges_valid));
@@ -202,10 +220,13 @@ pub fn register(engine: &mut Engine, ctx: &ScriptContext) {
     FuncRegistration::new("count")
         .with_comments(["/// Number of segments of one order: `d.count(\"D1\")`."])
         .with_params_info(["order: &str", "i64"])
-        .register_into_engine(engine, |d: &mut DiscHandle, order: &str| -> RhaiResult<i64> {
-            let o = parse_order("count", &Dynamic::from(order.to_string()))?;
-            Ok(d.set.count_order(o) as i64)
-        });
+        .register_into_engine(
+            engine,
+            |d: &mut DiscHandle, order: &str| -> RhaiResult<i64> {
+                let o = parse_order("count", &Dynamic::from(order.to_string()))?;
+                Ok(d.set.count_order(o) as i64)
+            },
+        );
     FuncRegistration::new("segments")
         .with_comments([
             "/// Segments on polygon `id`: `#{ a, b, order, source, occluder, length }`, ends in world coordinates.",
@@ -216,7 +237,11 @@ pub fn register(engine: &mut Engine, ctx: &ScriptContext) {
         .with_comments(["/// The primary sources used."])
         .with_params_info(["Array"])
         .register_into_engine(engine, |d: &mut DiscHandle| -> Array {
-            d.set.sources.iter().map(|&i| Dynamic::from_int(i as i64)).collect()
+            d.set
+                .sources
+                .iter()
+                .map(|&i| Dynamic::from_int(i as i64))
+                .collect()
         });
     FuncRegistration::new("stats")
         .with_comments([

@@ -176,7 +176,12 @@ pub fn read_global_options(o: &Options, call: &str, n: usize) -> RhaiResult<Glob
 
 /// Runs the global pass on `scene` with the options in `o` (see
 /// [`GLOBAL_KEYS`]); used by `global_pass` and `solve`.
-pub fn run_global(ctx: &ScriptContext, call: &str, scene: Arc<Scene>, o: &Options) -> RhaiResult<GlobalHandle> {
+pub fn run_global(
+    ctx: &ScriptContext,
+    call: &str,
+    scene: Arc<Scene>,
+    o: &Options,
+) -> RhaiResult<GlobalHandle> {
     let opts = read_global_options(o, call, scene.polygon_count())?;
     // Without discontinuity subdivision, segments would only cost time.
     let default = match opts.subdivision {
@@ -197,7 +202,8 @@ pub fn run_global(ctx: &ScriptContext, call: &str, scene: Arc<Scene>, o: &Option
         opts.linking.primary_sources.clone(),
     )?;
     let set: Option<&DiscontinuitySet> = disc.as_ref().map(|d| d.set.as_ref());
-    let solution = global_pass(&scene, &tracer, set, &opts, ctx.control()).map_err(|e| lib_error(call, e))?;
+    let solution =
+        global_pass(&scene, &tracer, set, &opts, ctx.control()).map_err(|e| lib_error(call, e))?;
     Ok(GlobalHandle {
         scene,
         tracer,
@@ -211,7 +217,10 @@ fn stats(g: &GlobalHandle) -> Map {
     let int = |x: usize| Dynamic::from_int(x as i64);
     let mut m = Map::new();
     m.insert("input_polygons".into(), int(s.input_polygons));
-    m.insert("discontinuity_segments".into(), int(s.discontinuity_segments));
+    m.insert(
+        "discontinuity_segments".into(),
+        int(s.discontinuity_segments),
+    );
     m.insert("initial_links".into(), int(s.initial_links));
     m.insert("links_after_culling".into(), int(s.links_after_culling));
     m.insert("total_links".into(), int(s.total_links));
@@ -222,10 +231,16 @@ fn stats(g: &GlobalHandle) -> Map {
     m.insert("solve_sweeps".into(), int(s.solve_sweeps));
     m.insert("final_change".into(), Dynamic::from_float(s.final_change));
     m.insert("converged".into(), Dynamic::from_bool(s.converged));
-    m.insert("tolerance".into(), Dynamic::from_float(g.solution.tolerance));
+    m.insert(
+        "tolerance".into(),
+        Dynamic::from_float(g.solution.tolerance),
+    );
     m.insert("epsilon".into(), Dynamic::from_float(g.solution.epsilon));
     m.insert("min_area".into(), Dynamic::from_float(g.solution.min_area));
-    let disc_seconds = g.discontinuities.as_ref().map_or(0.0, |d| d.set.stats.seconds);
+    let disc_seconds = g
+        .discontinuities
+        .as_ref()
+        .map_or(0.0, |d| d.set.stats.seconds);
     let mut secs = Map::new();
     secs.insert("discontinuities".into(), Dynamic::from_float(disc_seconds));
     secs.insert("linking".into(), Dynamic::from_float(s.seconds_linking));
@@ -297,7 +312,12 @@ pub fn register(engine: &mut Engine, ctx: &ScriptContext) {
         .register_into_engine(
             engine,
             move |s: &mut super::SceneHandle| -> RhaiResult<GlobalHandle> {
-                run_global(&c, "global_pass", s.snapshot(), &Options::empty("global_pass"))
+                run_global(
+                    &c,
+                    "global_pass",
+                    s.snapshot(),
+                    &Options::empty("global_pass"),
+                )
             },
         );
     FuncRegistration::new("radiosity")
@@ -309,15 +329,22 @@ pub fn register(engine: &mut Engine, ctx: &ScriptContext) {
     FuncRegistration::new("average_radiosity")
         .with_comments(["/// Area-weighted average radiosity [r,g,b] of polygon `id`."])
         .with_params_info(["id: i64", "Array"])
-        .register_into_engine(engine, |g: &mut GlobalHandle, id: i64| -> RhaiResult<Array> {
-            let id = polygon_id("average_radiosity", id, g.scene.polygon_count())?;
-            g.solution
-                .average_radiosity(id)
-                .map(color_to_array)
-                .ok_or_else(|| runtime_error(format!("average_radiosity: no tree for polygon {id}")))
-        });
+        .register_into_engine(
+            engine,
+            |g: &mut GlobalHandle, id: i64| -> RhaiResult<Array> {
+                let id = polygon_id("average_radiosity", id, g.scene.polygon_count())?;
+                g.solution
+                    .average_radiosity(id)
+                    .map(color_to_array)
+                    .ok_or_else(|| {
+                        runtime_error(format!("average_radiosity: no tree for polygon {id}"))
+                    })
+            },
+        );
     FuncRegistration::new("leaves")
-        .with_comments(["/// Leaves of polygon `id`: array of `#{ outline: [points], radiosity: [r,g,b] }`."])
+        .with_comments([
+            "/// Leaves of polygon `id`: array of `#{ outline: [points], radiosity: [r,g,b] }`.",
+        ])
         .with_params_info(["id: i64", "Array"])
         .register_into_engine(engine, |g: &mut GlobalHandle, id: i64| leaves(g, id));
     FuncRegistration::new("stats")
@@ -330,7 +357,9 @@ pub fn register(engine: &mut Engine, ctx: &ScriptContext) {
         .with_comments(["/// The discontinuity set the hierarchy was built with (() when none)."])
         .with_params_info(["DiscontinuitySet"])
         .register_into_engine(engine, |g: &mut GlobalHandle| -> Dynamic {
-            g.discontinuities.clone().map_or(Dynamic::UNIT, Dynamic::from)
+            g.discontinuities
+                .clone()
+                .map_or(Dynamic::UNIT, Dynamic::from)
         });
     FuncRegistration::new("scene")
         .with_comments(["/// The scene (a snapshot) the solution was computed for."])

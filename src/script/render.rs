@@ -25,7 +25,11 @@ pub struct PlotHandle(PlotSpec);
 
 fn camera(map: Map) -> RhaiResult<Camera> {
     let call = "camera";
-    let o = Options::new(call, map, &["eye", "target", "up", "fov", "width", "height"])?;
+    let o = Options::new(
+        call,
+        map,
+        &["eye", "target", "up", "fov", "width", "height"],
+    )?;
     let eye = o
         .point("eye")?
         .ok_or_else(|| runtime_error("camera: `eye` is required"))?;
@@ -36,10 +40,11 @@ fn camera(map: Map) -> RhaiResult<Camera> {
     let fov = o.number("fov")?.unwrap_or(60.0);
     let side = |key: &str, d: i64| -> RhaiResult<u32> {
         let v = o.int(key)?.unwrap_or(d);
-        u32::try_from(v)
-            .ok()
-            .filter(|&x| x > 0)
-            .ok_or_else(|| runtime_error(format!("camera: expected a positive integer for `{key}`, got {v}")))
+        u32::try_from(v).ok().filter(|&x| x > 0).ok_or_else(|| {
+            runtime_error(format!(
+                "camera: expected a positive integer for `{key}`, got {v}"
+            ))
+        })
     };
     let (w, h) = (side("width", 320)?, side("height", 240)?);
     Camera::new(eye, target, up, fov, w, h).map_err(|e| lib_error(call, e))
@@ -48,15 +53,21 @@ fn camera(map: Map) -> RhaiResult<Camera> {
 fn render_options(o: &Options, call: &str) -> RhaiResult<RenderOptions> {
     let mut r = RenderOptions::default();
     if let Some(s) = o.int("samples")? {
-        r.samples_per_pixel = u32::try_from(s)
-            .ok()
-            .filter(|&x| x > 0)
-            .ok_or_else(|| runtime_error(format!("{call}: expected a positive integer for `samples`, got {s}")))?;
+        r.samples_per_pixel = u32::try_from(s).ok().filter(|&x| x > 0).ok_or_else(|| {
+            runtime_error(format!(
+                "{call}: expected a positive integer for `samples`, got {s}"
+            ))
+        })?;
     }
     Ok(r)
 }
 
-fn render_global(ctx: &ScriptContext, g: &GlobalHandle, cam: &Camera, map: Map) -> RhaiResult<Image> {
+fn render_global(
+    ctx: &ScriptContext,
+    g: &GlobalHandle,
+    cam: &Camera,
+    map: Map,
+) -> RhaiResult<Image> {
     let call = "render";
     let o = Options::new(call, map, &["samples", "overlay"])?;
     let ropts = render_options(&o, call)?;
@@ -88,7 +99,8 @@ fn render_global(ctx: &ScriptContext, g: &GlobalHandle, cam: &Camera, map: Map) 
         _ => Vec::new(),
     };
     if !segs.is_empty() {
-        draw_overlay(&mut img, &g.tracer, cam, &segs, ctx.control()).map_err(|e| lib_error(call, e))?;
+        draw_overlay(&mut img, &g.tracer, cam, &segs, ctx.control())
+            .map_err(|e| lib_error(call, e))?;
     }
     Ok(img)
 }
@@ -112,7 +124,10 @@ fn writable(ctx: &ScriptContext, call: &str, path: &str) -> RhaiResult<std::path
     let resolved = ctx.resolve_write(path).map_err(|e| lib_error(call, e))?;
     if let Some(dir) = resolved.parent() {
         std::fs::create_dir_all(dir).map_err(|e| {
-            runtime_error(format!("{call}: cannot create the folder {}: {e}", dir.display()))
+            runtime_error(format!(
+                "{call}: cannot create the folder {}: {e}",
+                dir.display()
+            ))
         })?;
     }
     Ok(resolved)
@@ -125,7 +140,8 @@ fn numbers(v: &Dynamic, what: &str) -> RhaiResult<Vec<f64>> {
     a.iter()
         .enumerate()
         .map(|(i, x)| {
-            to_number(x).ok_or_else(|| runtime_error(format!("plot: `{what}[{i}]` is not a number")))
+            to_number(x)
+                .ok_or_else(|| runtime_error(format!("plot: `{what}[{i}]` is not a number")))
         })
         .collect()
 }
@@ -134,7 +150,9 @@ fn plot_spec(map: Map) -> RhaiResult<PlotHandle> {
     let o = Options::new(
         "plot",
         map,
-        &["x", "y", "log_x", "log_y", "title", "labels", "x_label", "y_label", "width", "height"],
+        &[
+            "x", "y", "log_x", "log_y", "title", "labels", "x_label", "y_label", "width", "height",
+        ],
     )?;
     let mut spec = PlotSpec {
         x: numbers(&o.dynamic("x").unwrap_or_default(), "x")?,
@@ -162,7 +180,8 @@ fn plot_spec(map: Map) -> RhaiResult<PlotHandle> {
     }
     for (key, slot) in [("width", &mut spec.width), ("height", &mut spec.height)] {
         if let Some(v) = o.int(key)? {
-            *slot = u32::try_from(v).map_err(|_| runtime_error(format!("plot: bad `{key}` {v}")))?;
+            *slot =
+                u32::try_from(v).map_err(|_| runtime_error(format!("plot: bad `{key}` {v}")))?;
         }
     }
     Ok(PlotHandle(spec))
@@ -192,8 +211,12 @@ pub fn register(engine: &mut Engine, ctx: &ScriptContext) {
         .register_type_with_name::<PlotHandle>("Plot")
         .register_get("width", |i: &mut Image| i64::from(i.width()))
         .register_get("height", |i: &mut Image| i64::from(i.height()))
-        .register_fn("to_string", |i: &mut Image| format!("image({}×{})", i.width(), i.height()))
-        .register_fn("to_string", |c: &mut Camera| format!("camera({}×{}, fov {})", c.width, c.height, c.fov));
+        .register_fn("to_string", |i: &mut Image| {
+            format!("image({}×{})", i.width(), i.height())
+        })
+        .register_fn("to_string", |c: &mut Camera| {
+            format!("camera({}×{}, fov {})", c.width, c.height, c.fov)
+        });
     FuncRegistration::new("camera")
         .with_comments(["/// A pinhole camera: `camera(#{ eye, target, up: [0,1,0], fov: 60 (degrees, horizontal), width: 320, height: 240 })`."])
         .with_params_info(["options: Map", "Camera"])
@@ -207,7 +230,9 @@ pub fn register(engine: &mut Engine, ctx: &ScriptContext) {
         });
     let c = ctx.clone();
     FuncRegistration::new("render")
-        .with_comments(["/// Renders radiance B/π of the flat global leaves with 4 samples per pixel."])
+        .with_comments([
+            "/// Renders radiance B/π of the flat global leaves with 4 samples per pixel.",
+        ])
         .with_params_info(["cam: Camera", "Image"])
         .register_into_engine(engine, move |g: &mut GlobalHandle, cam: Camera| {
             render_global(&c, g, &cam, Map::new())
@@ -216,10 +241,14 @@ pub fn register(engine: &mut Engine, ctx: &ScriptContext) {
     FuncRegistration::new("save")
         .with_comments(["/// Saves as PNG (sRGB, auto exposure) or EXR (linear) by extension."])
         .with_params_info(["path: &str", "()"])
-        .register_into_engine(engine, move |i: &mut Image, path: &str| save_image(&c, i, path, Map::new()));
+        .register_into_engine(engine, move |i: &mut Image, path: &str| {
+            save_image(&c, i, path, Map::new())
+        });
     let c = ctx.clone();
     FuncRegistration::new("save")
-        .with_comments(["/// Saves with `#{ exposure: stops, tonemap: \"linear\"/\"reinhard\"/\"filmic\" }`."])
+        .with_comments([
+            "/// Saves with `#{ exposure: stops, tonemap: \"linear\"/\"reinhard\"/\"filmic\" }`.",
+        ])
         .with_params_info(["path: &str", "options: Map", "()"])
         .register_into_engine(engine, move |i: &mut Image, path: &str, map: Map| {
             save_image(&c, i, path, map)
@@ -227,20 +256,26 @@ pub fn register(engine: &mut Engine, ctx: &ScriptContext) {
     FuncRegistration::new("pixel")
         .with_comments(["/// Linear [r,g,b] of pixel (x, y) from the top left."])
         .with_params_info(["x: i64", "y: i64", "Array"])
-        .register_into_engine(engine, |i: &mut Image, x: i64, y: i64| -> RhaiResult<Array> {
-            let px = u32::try_from(x)
-                .ok()
-                .zip(u32::try_from(y).ok())
-                .and_then(|(x, y)| i.pixel(x, y))
-                .ok_or_else(|| {
-                    runtime_error(format!(
-                        "pixel: ({x}, {y}) is outside the {}×{} image",
-                        i.width(),
-                        i.height()
-                    ))
-                })?;
-            Ok(px.iter().map(|&c| Dynamic::from_float(f64::from(c))).collect())
-        });
+        .register_into_engine(
+            engine,
+            |i: &mut Image, x: i64, y: i64| -> RhaiResult<Array> {
+                let px = u32::try_from(x)
+                    .ok()
+                    .zip(u32::try_from(y).ok())
+                    .and_then(|(x, y)| i.pixel(x, y))
+                    .ok_or_else(|| {
+                        runtime_error(format!(
+                            "pixel: ({x}, {y}) is outside the {}×{} image",
+                            i.width(),
+                            i.height()
+                        ))
+                    })?;
+                Ok(px
+                    .iter()
+                    .map(|&c| Dynamic::from_float(f64::from(c)))
+                    .collect())
+            },
+        );
     FuncRegistration::new("difference")
         .with_comments(["/// False-colour difference a − b: `#{ image, rms, max, mean, scale }`; options `#{ scale, legend }`."])
         .with_params_info(["a: Image", "b: Image", "options: Map", "Map"])
@@ -257,8 +292,11 @@ pub fn register(engine: &mut Engine, ctx: &ScriptContext) {
     FuncRegistration::new("save")
         .with_comments(["/// Draws the plot into a PNG file."])
         .with_params_info(["path: &str", "()"])
-        .register_into_engine(engine, move |p: &mut PlotHandle, path: &str| -> RhaiResult<()> {
-            let resolved = writable(&c, "save", path)?;
-            crate::render::plot(&p.0, &resolved).map_err(|e| lib_error("save", e))
-        });
+        .register_into_engine(
+            engine,
+            move |p: &mut PlotHandle, path: &str| -> RhaiResult<()> {
+                let resolved = writable(&c, "save", path)?;
+                crate::render::plot(&p.0, &resolved).map_err(|e| lib_error("save", e))
+            },
+        );
 }

@@ -16,6 +16,7 @@ type SharedModule = Arc<Module>;
 pub const STDLIB: &[(&str, &str)] = &[
     ("shapes", include_str!("../../stdlib/shapes.rhai")),
     ("testing", include_str!("../../stdlib/testing.rhai")),
+    ("scenes", include_str!("../../stdlib/scenes.rhai")),
 ];
 
 /// Resolves imports against the script's folder, then [`STDLIB`]; caches

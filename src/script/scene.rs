@@ -372,6 +372,16 @@ fn register_scene(engine: &mut Engine, ctx: &ScriptContext) {
             let m = to_material(&mat, "add_pyramid")?;
             s.modify(|sc| sc.add_pyramid(&base, apex, m)).map(ids).map_err(|e| scene_err("add_pyramid", e))
         });
+    FuncRegistration::new("scene_library")
+        .with_comments([
+            "/// A scene of the paper built in Rust: `scene_library(\"pyramid_floor\")`, `\"exhibit_room\"`, or `\"gallery\"` with `#{ seed, groups, shelves }`.",
+        ])
+        .with_params_info(["name: &str", "options: Map", "Scene"])
+        .register_into_engine(engine, |name: &str, map: Map| scene_library(name, map));
+    FuncRegistration::new("scene_library")
+        .with_comments(["/// A scene of the paper built in Rust, with default options."])
+        .with_params_info(["name: &str", "Scene"])
+        .register_into_engine(engine, |name: &str| scene_library(name, Map::new()));
     FuncRegistration::new("add_scene")
         .with_comments([
             "/// Appends copies of every polygon of another scene; returns their new ids.",
@@ -476,6 +486,53 @@ fn register_scene(engine: &mut Engine, ctx: &ScriptContext) {
             );
             m
         });
+}
+
+/// The scenes of [`crate::scene::library`] by name.
+fn scene_library(name: &str, map: Map) -> RhaiResult<SceneHandle> {
+    use crate::scene::library;
+    let call = "scene_library";
+    let built = match name {
+        "pyramid_floor" | "exhibit_room" => {
+            Options::new(call, map, &[])?;
+            if name == "pyramid_floor" {
+                library::pyramid_floor()
+            } else {
+                library::exhibit_room()
+            }
+        }
+        "gallery" => {
+            let o = Options::new(call, map, &["seed", "groups", "shelves"])?;
+            let mut g = library::GalleryOptions::default();
+            let count = |key: &str| -> RhaiResult<Option<usize>> {
+                o.int(key)?
+                    .map(|v| {
+                        usize::try_from(v).map_err(|_| {
+                            runtime_error(format!(
+                                "{call}: expected a non-negative integer for `{key}`, got {v}"
+                            ))
+                        })
+                    })
+                    .transpose()
+            };
+            if let Some(x) = o.int("seed")? {
+                g.seed = x as u64;
+            }
+            if let Some(x) = count("groups")? {
+                g.groups = x;
+            }
+            if let Some(x) = count("shelves")? {
+                g.shelves = x;
+            }
+            library::gallery_with(&g)
+        }
+        other => {
+            return Err(runtime_error(format!(
+                "{call}: no scene \"{other}\"; expected one of \"pyramid_floor\", \"exhibit_room\", \"gallery\""
+            )));
+        }
+    };
+    built.map(SceneHandle::new).map_err(|e| scene_err(call, e))
 }
 
 type BoxFn = fn(&mut Scene, DVec3, DVec3, Material) -> Result<Vec<PolygonId>, SceneError>;
