@@ -589,11 +589,20 @@ impl<'a> Classifier<'a> {
         }
     }
 
+    /// The class of the constrained interior edge a–b: the strongest piece
+    /// it lies on. Boundary pieces are skipped: an edge with triangles on
+    /// both sides cannot be an outline edge, though a constraint ending on
+    /// the outline can leave a tolerance-sized interior edge within `tol`
+    /// of it (the saved proptest failure).
     fn class(&self, a: DVec2, b: DVec2) -> EdgeClass {
         let m = 0.5 * (a + b);
         let mut within: Option<EdgeClass> = None;
         let mut nearest: Option<(f64, EdgeClass)> = None;
-        for p in &self.pieces {
+        for p in self
+            .pieces
+            .iter()
+            .filter(|p| p.class != EdgeClass::Boundary)
+        {
             let pa = self.pool[p.a];
             let pb = self.pool[p.b];
             let d = dist_point_segment(a, pa, pb)

@@ -187,7 +187,16 @@ pub fn local_pass(
         .into_par_iter()
         .map(|id| {
             control.check()?;
-            let r = mesh_polygon(scene, global, discontinuities, options, tol_abs, &shader, id, control);
+            let r = mesh_polygon(
+                scene,
+                global,
+                discontinuities,
+                options,
+                tol_abs,
+                &shader,
+                id,
+                control,
+            );
             let d = done.fetch_add(1, Ordering::Relaxed) + 1;
             control.progress("local pass", d as u64, Some(n as u64));
             r
@@ -265,12 +274,18 @@ fn mesh_polygon(
     match tol_abs {
         None => {
             let t0 = Instant::now();
-            let mesh = build_mesh(outline, &constraints, &points, &options.mesh).map_err(mesh_err)?;
+            let mesh =
+                build_mesh(outline, &constraints, &points, &options.mesh).map_err(mesh_err)?;
             let tm = t0.elapsed().as_secs_f64();
             let t1 = Instant::now();
             let field = QuadraticField::build(&mesh, shade);
             let calls = field.values.len();
-            Ok((PolygonSolution { mesh, field }, tm, t1.elapsed().as_secs_f64(), calls))
+            Ok((
+                PolygonSolution { mesh, field },
+                tm,
+                t1.elapsed().as_secs_f64(),
+                calls,
+            ))
         }
         Some(tolerance) => {
             let t0 = Instant::now();
@@ -354,10 +369,7 @@ impl LocalSolution {
     /// triangles with the interpolant at their corners (linear RGB).
     /// Returns world positions, colours and triangles; vertices are not
     /// shared between elements (so D0 jumps stay sharp).
-    pub fn display_mesh(
-        &self,
-        subdivisions: usize,
-    ) -> (Vec<DVec3>, Vec<Spectrum>, Vec<[u32; 3]>) {
+    pub fn display_mesh(&self, subdivisions: usize) -> (Vec<DVec3>, Vec<Spectrum>, Vec<[u32; 3]>) {
         let k = subdivisions.max(1);
         let mut pos = Vec::new();
         let mut col = Vec::new();
@@ -427,6 +439,13 @@ pub fn solve(
 ) -> Result<(GlobalSolution, LocalSolution), SolveError> {
     let tracer = Tracer::new(scene);
     let global = global_pass(scene, &tracer, discontinuities, &options.global, control)?;
-    let local = local_pass(scene, &tracer, &global, discontinuities, &options.local, control)?;
+    let local = local_pass(
+        scene,
+        &tracer,
+        &global,
+        discontinuities,
+        &options.local,
+        control,
+    )?;
     Ok((global, local))
 }

@@ -114,10 +114,7 @@ impl<'a> Shader<'a> {
         };
         let emission = self.global.emission[id];
         if self.method == Method::A {
-            return self
-                .global
-                .radiosity_local(id, q)
-                .unwrap_or(Spectrum::ZERO);
+            return self.global.radiosity_local(id, q).unwrap_or(Spectrum::ZERO);
         }
         let x = tree.frame.to_world(q);
         let n = tree.frame.n;

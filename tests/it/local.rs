@@ -660,10 +660,14 @@ fn arb_constraints() -> impl Strategy<Value = Vec<MeshConstraint>> {
 proptest! {
     #![proptest_config(ProptestConfig { cases: 64, .. ProptestConfig::default() })]
 
-    // Known failure (open): a constraint ending on the outline next to a
-    // 1e-12-shifted copy ending just outside it (saved in
-    // tests/proptest-regressions/local.txt) leaves an interior edge
-    // labelled Boundary. Run with `--ignored` while fixing.
+    // The cases saved in tests/proptest-regressions/local.txt (a constraint
+    // ending on the outline next to a 1e-12-shifted copy ending just outside
+    // it) used to leave a tolerance-sized interior edge labelled Boundary;
+    // the edge classifier now never gives an interior edge the Boundary
+    // class. Still open: those cases leave sliver triangles ~1e-12 across
+    // at the snapped end, and `locate` of a sliver's centroid returns its
+    // neighbour (the barycentric check in `check_mesh`); harmless for
+    // shading, so ignored. Run with `--ignored` while fixing.
     #[test]
     #[ignore]
     fn random_constraints_are_unions_of_mesh_edges(
@@ -934,8 +938,14 @@ mod pass {
     }
 
     fn global(s: &Scene, t: &Tracer, d: &DiscontinuitySet, acc: Accuracy) -> GlobalSolution {
-        global_pass(s, t, Some(d), &GlobalOptions::with_accuracy(acc), &Control::default())
-            .expect("global pass")
+        global_pass(
+            s,
+            t,
+            Some(d),
+            &GlobalOptions::with_accuracy(acc),
+            &Control::default(),
+        )
+        .expect("global pass")
     }
 
     fn opts(method: Method) -> LocalOptions {
@@ -979,9 +989,9 @@ mod pass {
         let t = Tracer::new(&s);
         let d = discontinuities(&s);
         let g = global(&s, &t, &d, Accuracy::Low);
-        let peak = exact(0.0, 0.9_f64.min(1.0)).max(exact(1.5, 1.5)).max(
-            grid(40).map(|(x, z)| exact(x, z)).fold(0.0, f64::max),
-        );
+        let peak = exact(0.0, 0.9_f64.min(1.0))
+            .max(exact(1.5, 1.5))
+            .max(grid(40).map(|(x, z)| exact(x, z)).fold(0.0, f64::max));
         let mut errs = Vec::new();
         for m in [Method::A, Method::B, Method::C, Method::D] {
             let l = local_pass(&s, &t, &g, Some(&d), &opts(m), &Control::default())
@@ -1082,7 +1092,9 @@ mod pass {
         let (mut d0_edges, mut jumps, mut smooth) = (0, 0, 0);
         for tr in 0..p.mesh.len() {
             for e in 0..3 {
-                let Some(u) = p.mesh.neighbors[tr][e] else { continue };
+                let Some(u) = p.mesh.neighbors[tr][e] else {
+                    continue;
+                };
                 let u = u as usize;
                 let tri = p.mesh.triangles[tr];
                 let (va, vb) = (tri[e], tri[(e + 1) % 3]);
