@@ -170,13 +170,13 @@ pub fn local_pass(
             got: global.hierarchy.trees.len(),
         });
     }
-    if let Some(t) = options.adaptive_tolerance {
-        if !(t > 0.0 && t.is_finite()) {
-            return Err(LocalError::InvalidOption {
-                name: "adaptive_tolerance",
-                message: format!("expected a finite value > 0, got {t}"),
-            });
-        }
+    if let Some(t) = options.adaptive_tolerance
+        && !(t > 0.0 && t.is_finite())
+    {
+        return Err(LocalError::InvalidOption {
+            name: "adaptive_tolerance",
+            message: format!("expected a finite value > 0, got {t}"),
+        });
     }
     let shader = Shader::new(scene, tracer, global, options.method);
     let tol_abs = options
