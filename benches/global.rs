@@ -22,12 +22,36 @@ fn room() -> Scene {
     let tiles = 14usize;
     // (origin, u, v) with u × v pointing into the room.
     let faces = [
-        (DVec3::ZERO, DVec3::new(0.0, 0.0, d), DVec3::new(w, 0.0, 0.0)), // floor
-        (DVec3::new(0.0, h, 0.0), DVec3::new(w, 0.0, 0.0), DVec3::new(0.0, 0.0, d)), // ceiling
-        (DVec3::ZERO, DVec3::new(0.0, h, 0.0), DVec3::new(0.0, 0.0, d)), // −x
-        (DVec3::new(w, 0.0, 0.0), DVec3::new(0.0, 0.0, d), DVec3::new(0.0, h, 0.0)), // +x
-        (DVec3::ZERO, DVec3::new(w, 0.0, 0.0), DVec3::new(0.0, h, 0.0)), // −z
-        (DVec3::new(0.0, 0.0, d), DVec3::new(0.0, h, 0.0), DVec3::new(w, 0.0, 0.0)), // +z
+        (
+            DVec3::ZERO,
+            DVec3::new(0.0, 0.0, d),
+            DVec3::new(w, 0.0, 0.0),
+        ), // floor
+        (
+            DVec3::new(0.0, h, 0.0),
+            DVec3::new(w, 0.0, 0.0),
+            DVec3::new(0.0, 0.0, d),
+        ), // ceiling
+        (
+            DVec3::ZERO,
+            DVec3::new(0.0, h, 0.0),
+            DVec3::new(0.0, 0.0, d),
+        ), // −x
+        (
+            DVec3::new(w, 0.0, 0.0),
+            DVec3::new(0.0, 0.0, d),
+            DVec3::new(0.0, h, 0.0),
+        ), // +x
+        (
+            DVec3::ZERO,
+            DVec3::new(w, 0.0, 0.0),
+            DVec3::new(0.0, h, 0.0),
+        ), // −z
+        (
+            DVec3::new(0.0, 0.0, d),
+            DVec3::new(0.0, h, 0.0),
+            DVec3::new(w, 0.0, 0.0),
+        ), // +z
     ];
     for (o, u, v) in faces {
         for i in 0..tiles {

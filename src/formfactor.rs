@@ -246,7 +246,11 @@ fn adapt(
     lo: &mut f64,
     hi: &mut f64,
 ) -> f64 {
-    let (m01, m12, m20) = (0.5 * (t[0] + t[1]), 0.5 * (t[1] + t[2]), 0.5 * (t[2] + t[0]));
+    let (m01, m12, m20) = (
+        0.5 * (t[0] + t[1]),
+        0.5 * (t[1] + t[2]),
+        0.5 * (t[2] + t[0]),
+    );
     let kids = [
         [t[0], m01, m20],
         [m01, t[1], m12],
@@ -661,8 +665,7 @@ mod tests {
             * (((1.0 + w2) * (1.0 + h2) / (1.0 + w2 + h2)).ln()
                 + w2 * (w2 * (1.0 + w2 + h2) / ((1.0 + w2) * (w2 + h2))).ln()
                 + h2 * (h2 * (1.0 + h2 + w2) / ((1.0 + h2) * (h2 + w2))).ln());
-        (ww * (1.0 / ww).atan() + hh * (1.0 / hh).atan() - s * (1.0 / s).atan() + log)
-            / (PI * ww)
+        (ww * (1.0 / ww).atan() + hh * (1.0 / hh).atan() - s * (1.0 / s).atan() + log) / (PI * ww)
     }
 
     #[test]
@@ -684,7 +687,11 @@ mod tests {
             ];
             let e = node_to_node(&recv, DVec3::Z, &src, DVec3::Y);
             let exact = howell_shared_edge(w, h, l);
-            assert!(rel_err(e.f, exact) < 1e-4, "{w} {h} {l}: {} vs {exact}", e.f);
+            assert!(
+                rel_err(e.f, exact) < 1e-4,
+                "{w} {h} {l}: {} vs {exact}",
+                e.f
+            );
             assert!(e.f_min <= e.f && e.f <= e.f_max && e.f_min > 0.0);
         }
     }

@@ -108,7 +108,10 @@ pub fn initial_links(
     if !(options.cull_threshold >= 0.0 && options.cull_threshold.is_finite()) {
         return Err(GlobalError::InvalidOption {
             name: "cull_threshold",
-            message: format!("expected a finite value ≥ 0, got {}", options.cull_threshold),
+            message: format!(
+                "expected a finite value ≥ 0, got {}",
+                options.cull_threshold
+            ),
         });
     }
     let n = scene.polygons.len();

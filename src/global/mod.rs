@@ -187,21 +187,25 @@ impl GlobalOptions {
     }
 
     fn validate(&self) -> Result<(), GlobalError> {
-        let bad = |name: &'static str, message: String| Err(GlobalError::InvalidOption { name, message });
+        let bad =
+            |name: &'static str, message: String| Err(GlobalError::InvalidOption { name, message });
         let t = self.resolved_tolerance();
         if !(t > 0.0 && t.is_finite()) {
             return bad("tolerance", format!("expected a finite value > 0, got {t}"));
         }
-        if let Some(a) = self.min_area {
-            if !(a >= 0.0 && a.is_finite()) {
-                return bad("min_area", format!("expected a finite value ≥ 0, got {a}"));
-            }
+        if let Some(a) = self.min_area
+            && !(a >= 0.0 && a.is_finite())
+        {
+            return bad("min_area", format!("expected a finite value ≥ 0, got {a}"));
         }
         if self.visibility_rays == 0 {
             return bad("visibility_rays", "expected at least 1".into());
         }
         if self.max_iterations == 0 || self.max_sweeps == 0 {
-            return bad("max_iterations", "expected at least 1 iteration and sweep".into());
+            return bad(
+                "max_iterations",
+                "expected at least 1 iteration and sweep".into(),
+            );
         }
         if !(self.solve_fraction > 0.0 && self.solve_fraction <= 1.0) {
             return bad(
@@ -299,10 +303,10 @@ pub fn global_pass(
 ) -> Result<GlobalSolution, GlobalError> {
     options.validate()?;
     let mut lopts = options.linking.clone();
-    if lopts.primary_sources.is_none() {
-        if let Some(d) = discontinuities.filter(|d| !d.sources.is_empty()) {
-            lopts.primary_sources = Some(d.sources.clone());
-        }
+    if lopts.primary_sources.is_none()
+        && let Some(d) = discontinuities.filter(|d| !d.sources.is_empty())
+    {
+        lopts.primary_sources = Some(d.sources.clone());
     }
     let links = initial_links(scene, tracer, &lopts, control)?;
     global_pass_with_links(scene, tracer, &links, discontinuities, options, control)
@@ -331,7 +335,11 @@ pub fn global_pass_with_links(
     let epsilon = tolerance * scene.brightest_exitance();
     let min_area = options.resolved_min_area(scene);
     let mode = options.subdivision;
-    let reflectance: Vec<Spectrum> = scene.polygons.iter().map(|p| p.material.reflectance).collect();
+    let reflectance: Vec<Spectrum> = scene
+        .polygons
+        .iter()
+        .map(|p| p.material.reflectance)
+        .collect();
     let emission: Vec<Spectrum> = scene.polygons.iter().map(|p| p.material.emission).collect();
 
     let mut hierarchy = Hierarchy::new(scene, discontinuities);
@@ -340,7 +348,11 @@ pub fn global_pass_with_links(
     }
     let mut stats = GlobalStats {
         input_polygons: n,
-        discontinuity_segments: hierarchy.trees.iter().map(|t| t.nodes[0].segments.len()).sum(),
+        discontinuity_segments: hierarchy
+            .trees
+            .iter()
+            .map(|t| t.nodes[0].segments.len())
+            .sum(),
         initial_links: links.stats.initial_links,
         links_after_culling: links.count(),
         seconds_linking: links.stats.seconds,
@@ -353,7 +365,15 @@ pub fn global_pass_with_links(
         control.check()?;
         let t0 = Instant::now();
         let changed = refine_all(
-            scene, tracer, &mut hierarchy, &reflectance, epsilon, min_area, mode, options, control,
+            scene,
+            tracer,
+            &mut hierarchy,
+            &reflectance,
+            epsilon,
+            min_area,
+            mode,
+            options,
+            control,
         )?;
         stats.seconds_refine += t0.elapsed().as_secs_f64();
         stats.refinement_iterations += 1;
@@ -362,7 +382,14 @@ pub fn global_pass_with_links(
             break;
         }
         let t1 = Instant::now();
-        let (sweeps, change) = solve_all(&mut hierarchy, &reflectance, &emission, epsilon, options, control)?;
+        let (sweeps, change) = solve_all(
+            &mut hierarchy,
+            &reflectance,
+            &emission,
+            epsilon,
+            options,
+            control,
+        )?;
         stats.seconds_solve += t1.elapsed().as_secs_f64();
         stats.solve_sweeps += sweeps;
         stats.final_change = change;
@@ -446,8 +473,12 @@ fn refine_all(
                     min_area,
                     mode,
                     rays: options.visibility_rays,
-                    max_nodes: options.max_nodes.saturating_sub(total_nodes - node_counts[p]),
-                    max_links: options.max_links.saturating_sub(total_links - link_counts[p]),
+                    max_nodes: options
+                        .max_nodes
+                        .saturating_sub(total_nodes - node_counts[p]),
+                    max_links: options
+                        .max_links
+                        .saturating_sub(total_links - link_counts[p]),
                     budget: (options.max_nodes, options.max_links),
                 };
                 refine::refine_tree(tree, reflectance[p], &ctx)

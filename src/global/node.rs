@@ -192,10 +192,9 @@ impl Tree {
     /// The leaf holding the local point `p` (ties on a cut go left).
     pub fn locate(&self, p: DVec2) -> NodeIndex {
         let mut i: NodeIndex = 0;
-        while let (Some([l, r]), Some(cut)) = (
-            self.nodes[i as usize].children,
-            self.nodes[i as usize].cut,
-        ) {
+        while let (Some([l, r]), Some(cut)) =
+            (self.nodes[i as usize].children, self.nodes[i as usize].cut)
+        {
             i = if cut.signed_distance(p) >= 0.0 { l } else { r };
         }
         i
@@ -206,10 +205,9 @@ impl Tree {
     pub fn path(&self, p: DVec2) -> Vec<NodeIndex> {
         let mut out = vec![0];
         let mut i: NodeIndex = 0;
-        while let (Some([l, r]), Some(cut)) = (
-            self.nodes[i as usize].children,
-            self.nodes[i as usize].cut,
-        ) {
+        while let (Some([l, r]), Some(cut)) =
+            (self.nodes[i as usize].children, self.nodes[i as usize].cut)
+        {
             i = if cut.signed_distance(p) >= 0.0 { l } else { r };
             out.push(i);
         }

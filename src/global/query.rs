@@ -2,9 +2,9 @@
 //! holding it, averaged across leaf boundaries), polygon averages, leaves,
 //! and the root-to-leaf walk the local pass's Shade (paper Figure 5) needs.
 
+use super::GlobalSolution;
 use super::link::{Link, NodeIndex};
 use super::node::Tree;
-use super::GlobalSolution;
 use crate::geom::{DVec2, DVec3};
 use crate::scene::{PolygonId, Spectrum};
 

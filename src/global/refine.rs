@@ -260,7 +260,13 @@ pub(crate) fn refine_tree(
     Ok(out)
 }
 
-fn decide(tree: &Tree, node: NodeIndex, link: &Link, rho: Spectrum, ctx: &RefineContext<'_>) -> Split {
+fn decide(
+    tree: &Tree,
+    node: NodeIndex,
+    link: &Link,
+    rho: Spectrum,
+    ctx: &RefineContext<'_>,
+) -> Split {
     let src = ctx.snapshot.view(link.source);
     let [err, df, db, dv] = oracle(link, rho, src.b_min, src.b_max);
     if err <= ctx.epsilon {

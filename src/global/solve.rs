@@ -34,7 +34,13 @@ pub(crate) fn sweep_tree(
 
 /// Recursion depth is bounded by the tree depth, which the minimum area
 /// bounds; an explicit stack keeps deep trees safe anyway.
-fn push_pull(tree: &mut Tree, root: NodeIndex, down: Spectrum, emission: Spectrum, change: &mut f64) {
+fn push_pull(
+    tree: &mut Tree,
+    root: NodeIndex,
+    down: Spectrum,
+    emission: Spectrum,
+    change: &mut f64,
+) {
     // Post-order traversal with the pushed-down radiosity carried along.
     let mut stack: Vec<(NodeIndex, Spectrum, bool)> = vec![(root, down, false)];
     while let Some((i, down, visited)) = stack.pop() {

@@ -273,7 +273,15 @@ fn source_below_the_horizon_is_clipped() {
         DVec3::new(-0.2, 1.0, 0.6),
     ];
     let f = visible_form_factor(DVec3::ZERO, DVec3::Z, &src, &[&occ]);
-    let q = quadrature(DVec3::ZERO, DVec3::Z, o, e2, e1, &[occ.clone()], 800);
+    let q = quadrature(
+        DVec3::ZERO,
+        DVec3::Z,
+        o,
+        e2,
+        e1,
+        std::slice::from_ref(&occ),
+        800,
+    );
     assert!((f.visible - q).abs() < 1e-3, "{} vs {q}", f.visible);
     assert!(f.visible < f.unoccluded);
 }

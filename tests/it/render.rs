@@ -503,7 +503,7 @@ fn polygon_image_samples_in_the_polygon_frame() {
         }
     }
     // The 1 × 2 frame outline fills half the width and the full height.
-    assert!((inside as i32 - 64 * 32).abs() <= 64, "{inside}");
+    assert!((inside - 64 * 32_i32).abs() <= 64, "{inside}");
     // The D0 overlay crosses the middle in red.
     let p = view.to_pixel(f.to_local(DVec3::new(1.0, 0.0, 0.5)));
     let shown = img.to_display(&SaveOptions::default()).unwrap();

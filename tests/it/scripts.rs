@@ -89,12 +89,13 @@ fn quickstart_prints_scene_statistics() {
     let (s, lines) = settings(out.path());
     let _ = script::run_file(&root().join("scripts/quickstart.rhai"), s, &[]).unwrap();
     let text = lines.lock().unwrap().join("\n");
-    assert!(text.contains("polygons:  13"), "{text}");
-    assert!(text.contains("emitters:  [6]"), "{text}");
+    assert!(text.contains("scene(13 polygons, 1 emitter)"), "{text}");
     assert!(
-        text.contains("[-2.0, 0.0, -2.5] .. [2.0, 3.0, 2.5]"),
+        text.contains("discontinuities: 16 (D0 4, D1 12, D2 0)"),
         "{text}"
     );
+    assert!(text.contains("converged: true"), "{text}");
+    assert!(out.path().join("quickstart.png").exists(), "{text}");
 }
 
 /// Runs `source` as the file `name` in a fresh folder; returns the error.
