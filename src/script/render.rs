@@ -50,7 +50,8 @@ fn camera(map: Map) -> RhaiResult<Camera> {
     Camera::new(eye, target, up, fov, w, h).map_err(|e| lib_error(call, e))
 }
 
-fn render_options(o: &Options, call: &str) -> RhaiResult<RenderOptions> {
+/// Reads the sampling options shared by renders (`samples`).
+pub(crate) fn render_options(o: &Options, call: &str) -> RhaiResult<RenderOptions> {
     let mut r = RenderOptions::default();
     if let Some(s) = o.int("samples")? {
         r.samples_per_pixel = u32::try_from(s).ok().filter(|&x| x > 0).ok_or_else(|| {
@@ -120,7 +121,7 @@ fn save_image(ctx: &ScriptContext, img: &Image, path: &str, map: Map) -> RhaiRes
 }
 
 /// The sandboxed path for writing `path`, its folder created.
-fn writable(ctx: &ScriptContext, call: &str, path: &str) -> RhaiResult<std::path::PathBuf> {
+pub(crate) fn writable(ctx: &ScriptContext, call: &str, path: &str) -> RhaiResult<std::path::PathBuf> {
     let resolved = ctx.resolve_write(path).map_err(|e| lib_error(call, e))?;
     if let Some(dir) = resolved.parent() {
         std::fs::create_dir_all(dir).map_err(|e| {
