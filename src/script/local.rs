@@ -198,14 +198,7 @@ pub fn run_local(
         DiscChoice::None => (MeshDiscontinuities::None, None),
         DiscChoice::Given(d) => (
             MeshDiscontinuities::All,
-            resolve_disc(
-                ctx,
-                call,
-                DiscChoice::Given(d),
-                &g.scene,
-                &g.tracer,
-                None,
-            )?,
+            resolve_disc(ctx, call, DiscChoice::Given(d), &g.scene, &g.tracer, None)?,
         ),
         DiscChoice::Locate(orders) => {
             let mode = if orders == [Order::D0] {
@@ -234,15 +227,8 @@ pub fn run_local(
     };
     opts.discontinuities = mode;
     let set = disc.as_ref().map(|d| d.set.as_ref());
-    let solution = local_pass(
-        &g.scene,
-        &g.tracer,
-        &g.solution,
-        set,
-        &opts,
-        ctx.control(),
-    )
-    .map_err(|e| lib_error(call, e))?;
+    let solution = local_pass(&g.scene, &g.tracer, &g.solution, set, &opts, ctx.control())
+        .map_err(|e| lib_error(call, e))?;
     Ok(LocalHandle {
         global: g.clone(),
         discontinuities: disc,
@@ -277,15 +263,8 @@ fn solve(ctx: &ScriptContext, s: &super::SceneHandle, map: Map) -> RhaiResult<Lo
         _ => g.discontinuities.clone(),
     };
     let set = disc.as_ref().map(|d| d.set.as_ref());
-    let solution = local_pass(
-        &g.scene,
-        &g.tracer,
-        &g.solution,
-        set,
-        &opts,
-        ctx.control(),
-    )
-    .map_err(|e| lib_error(call, e))?;
+    let solution = local_pass(&g.scene, &g.tracer, &g.solution, set, &opts, ctx.control())
+        .map_err(|e| lib_error(call, e))?;
     Ok(LocalHandle {
         global: g,
         discontinuities: disc,
@@ -359,7 +338,11 @@ fn triangles(m: &LocalHandle, id: i64) -> RhaiResult<Array> {
                 .iter()
                 .map(|&v| Dynamic::from_array(color_to_array(v)))
                 .collect();
-            let edges: Array = t.edges.iter().map(|&e| Dynamic::from(edge_name(e))).collect();
+            let edges: Array = t
+                .edges
+                .iter()
+                .map(|&e| Dynamic::from(edge_name(e)))
+                .collect();
             map.insert("local".into(), Dynamic::from_array(local));
             map.insert("world".into(), Dynamic::from_array(world));
             map.insert("values".into(), Dynamic::from_array(values));
@@ -378,10 +361,7 @@ fn stats(m: &LocalHandle) -> Map {
         Dynamic::from(method_name(m.solution.method)),
     );
     map.insert("discontinuities".into(), Dynamic::from(mode_name(m.mode)));
-    map.insert(
-        "input_polygons".into(),
-        int(m.global.scene.polygon_count()),
-    );
+    map.insert("input_polygons".into(), int(m.global.scene.polygon_count()));
     let segments = match (&m.discontinuities, m.mode) {
         (None, _) | (_, MeshDiscontinuities::None) => 0,
         (Some(d), MeshDiscontinuities::D0) => d.set.count_order(Order::D0),
@@ -513,7 +493,12 @@ fn image_side(o: &Options, call: &str, key: &str, default: u32) -> RhaiResult<u3
     }
 }
 
-fn polygon_image_local(ctx: &ScriptContext, m: &LocalHandle, id: i64, map: Map) -> RhaiResult<Image> {
+fn polygon_image_local(
+    ctx: &ScriptContext,
+    m: &LocalHandle,
+    id: i64,
+    map: Map,
+) -> RhaiResult<Image> {
     let call = "polygon_image";
     let o = Options::new(call, map, &["width", "height", "samples", "overlay"])?;
     let id = polygon_id(call, id, m.global.scene.polygon_count())?;
@@ -562,7 +547,12 @@ fn polygon_image_local(ctx: &ScriptContext, m: &LocalHandle, id: i64, map: Map) 
     .map_err(|e| lib_error(call, e))
 }
 
-fn save_mesh_local(ctx: &ScriptContext, m: &LocalHandle, path: &str, map: Map) -> RhaiResult<String> {
+fn save_mesh_local(
+    ctx: &ScriptContext,
+    m: &LocalHandle,
+    path: &str,
+    map: Map,
+) -> RhaiResult<String> {
     let call = "save_mesh";
     let o = Options::new(call, map, &["subdivisions", "exposure", "tonemap", "ascii"])?;
     let k = o.int("subdivisions")?.unwrap_or(2);
@@ -631,7 +621,9 @@ pub fn register(engine: &mut Engine, ctx: &ScriptContext) {
         );
     let c = ctx.clone();
     FuncRegistration::new("local_pass")
-        .with_comments(["/// The local pass with method D and the global solution's discontinuities."])
+        .with_comments([
+            "/// The local pass with method D and the global solution's discontinuities.",
+        ])
         .with_params_info(["g: GlobalSolution", "LocalSolution"])
         .register_into_engine(
             engine,
@@ -657,7 +649,9 @@ pub fn register(engine: &mut Engine, ctx: &ScriptContext) {
             solve(&c, s, Map::new())
         });
     FuncRegistration::new("radiosity")
-        .with_comments(["/// Radiosity [r,g,b] of the quadratic interpolant at `point` on polygon `id`."])
+        .with_comments([
+            "/// Radiosity [r,g,b] of the quadratic interpolant at `point` on polygon `id`.",
+        ])
         .with_params_info(["id: i64", "point: Vec3", "Array"])
         .register_into_engine(engine, |m: &mut LocalHandle, id: i64, p: Dynamic| {
             radiosity(m, id, p)
@@ -687,7 +681,9 @@ pub fn register(engine: &mut Engine, ctx: &ScriptContext) {
         });
     let c = ctx.clone();
     FuncRegistration::new("render")
-        .with_comments(["/// Renders radiance B/π of the quadratic interpolant with 4 samples per pixel."])
+        .with_comments([
+            "/// Renders radiance B/π of the quadratic interpolant with 4 samples per pixel.",
+        ])
         .with_params_info(["cam: Camera", "Image"])
         .register_into_engine(engine, move |m: &mut LocalHandle, cam: Camera| {
             render_local(&c, m, &cam, Map::new())

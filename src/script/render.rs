@@ -121,7 +121,11 @@ fn save_image(ctx: &ScriptContext, img: &Image, path: &str, map: Map) -> RhaiRes
 }
 
 /// The sandboxed path for writing `path`, its folder created.
-pub(crate) fn writable(ctx: &ScriptContext, call: &str, path: &str) -> RhaiResult<std::path::PathBuf> {
+pub(crate) fn writable(
+    ctx: &ScriptContext,
+    call: &str,
+    path: &str,
+) -> RhaiResult<std::path::PathBuf> {
     let resolved = ctx.resolve_write(path).map_err(|e| lib_error(call, e))?;
     if let Some(dir) = resolved.parent() {
         std::fs::create_dir_all(dir).map_err(|e| {
