@@ -62,6 +62,9 @@ pub const LOCAL_KEYS: &[&str] = &[
 /// need not terminate.
 pub const MAX_MIN_ANGLE: f64 = 34.0;
 
+/// Most triangles per polygon accepted for `max_triangles`.
+pub const MAX_TRIANGLES: i64 = 1 << 20;
+
 /// Most display subdivisions per element edge accepted by `save_mesh`.
 pub const MAX_SUBDIVISIONS: i64 = 16;
 
@@ -151,9 +154,9 @@ pub fn read_local_options(o: &Options, call: &str) -> RhaiResult<LocalOptions> {
         l.mesh.min_angle_deg = a;
     }
     if let Some(t) = o.int("max_triangles")? {
-        if t < 1 {
+        if !(1..=MAX_TRIANGLES).contains(&t) {
             return Err(runtime_error(format!(
-                "{call}: expected a positive integer for `max_triangles`, got {t}"
+                "{call}: expected an integer in 1..={MAX_TRIANGLES} for `max_triangles`, got {t}"
             )));
         }
         l.mesh.max_triangles = usize::try_from(t).unwrap_or(usize::MAX);
@@ -274,9 +277,36 @@ fn solve(ctx: &ScriptContext, s: &super::SceneHandle, map: Map) -> RhaiResult<Lo
 }
 
 /// A checked polygon id and a point on it, for the point queries.
-fn point_on(m: &LocalHandle, call: &str, id: i64, p: &Dynamic) -> RhaiResult<(PolygonId, DVec3)> {
-    let id = polygon_id(call, id, m.global.scene.polygon_count())?;
-    let p = to_point(p, "point").map_err(|e| runtime_error(format!("{call}: {e}")))?;
+/// A polygon id given as any value: an integer below the polygon count.
+fn id_of(m: &LocalHandle, call: &str, id: &Dynamic) -> RhaiResult<PolygonId> {
+    let i = id.as_int().map_err(|_| {
+        runtime_error(format!(
+            "{call}: expected an integer polygon id, got {}",
+            super::convert::type_of(id)
+        ))
+    })?;
+    polygon_id(call, i, m.global.scene.polygon_count())
+}
+
+/// `e` with its message prefixed by `call: ` (other errors unchanged).
+fn prefixed(call: &str, e: Box<rhai::EvalAltResult>) -> Box<rhai::EvalAltResult> {
+    match *e {
+        rhai::EvalAltResult::ErrorRuntime(m, p) => Box::new(rhai::EvalAltResult::ErrorRuntime(
+            format!("{call}: {m}").into(),
+            p,
+        )),
+        other => Box::new(other),
+    }
+}
+
+fn point_on(
+    m: &LocalHandle,
+    call: &str,
+    id: &Dynamic,
+    p: &Dynamic,
+) -> RhaiResult<(PolygonId, DVec3)> {
+    let id = id_of(m, call, id)?;
+    let p = to_point(p, "point").map_err(|e| prefixed(call, e))?;
     if !p.is_finite() {
         return Err(runtime_error(format!(
             "{call}: expected a finite point, got {p}"
@@ -291,18 +321,18 @@ fn not_on(call: &str, id: PolygonId, p: DVec3) -> Box<rhai::EvalAltResult> {
     ))
 }
 
-fn radiosity(m: &LocalHandle, id: i64, p: Dynamic) -> RhaiResult<Array> {
+fn radiosity(m: &LocalHandle, id: Dynamic, p: Dynamic) -> RhaiResult<Array> {
     let call = "radiosity";
-    let (id, p) = point_on(m, call, id, &p)?;
+    let (id, p) = point_on(m, call, &id, &p)?;
     m.solution
         .radiosity(id, p)
         .map(color_to_array)
         .ok_or_else(|| not_on(call, id, p))
 }
 
-fn radiosity_bound(m: &LocalHandle, id: i64, p: Dynamic) -> RhaiResult<Array> {
+fn radiosity_bound(m: &LocalHandle, id: Dynamic, p: Dynamic) -> RhaiResult<Array> {
     let call = "radiosity_bound";
-    let (id, p) = point_on(m, call, id, &p)?;
+    let (id, p) = point_on(m, call, &id, &p)?;
     if m.solution.radiosity(id, p).is_none() {
         return Err(not_on(call, id, p));
     }
@@ -320,8 +350,8 @@ fn uv_array(p: DVec2) -> Dynamic {
     Dynamic::from_array(vec![p.x.into(), p.y.into()])
 }
 
-fn triangles(m: &LocalHandle, id: i64) -> RhaiResult<Array> {
-    let id = polygon_id("triangles", id, m.global.scene.polygon_count())?;
+fn triangles(m: &LocalHandle, id: Dynamic) -> RhaiResult<Array> {
+    let id = id_of(m, "triangles", &id)?;
     Ok(m.solution
         .triangles(id)
         .into_iter()
@@ -496,12 +526,12 @@ fn image_side(o: &Options, call: &str, key: &str, default: u32) -> RhaiResult<u3
 fn polygon_image_local(
     ctx: &ScriptContext,
     m: &LocalHandle,
-    id: i64,
+    id: Dynamic,
     map: Map,
 ) -> RhaiResult<Image> {
     let call = "polygon_image";
     let o = Options::new(call, map, &["width", "height", "samples", "overlay"])?;
-    let id = polygon_id(call, id, m.global.scene.polygon_count())?;
+    let id = id_of(m, call, &id)?;
     let defaults = PlaneOptions::default();
     let opts = PlaneOptions {
         width: image_side(&o, call, "width", defaults.width)?,
@@ -631,6 +661,17 @@ pub fn register(engine: &mut Engine, ctx: &ScriptContext) {
                 run_local(&c, "local_pass", g, &Options::empty("local_pass"))
             },
         );
+    FuncRegistration::new("local_pass")
+        .with_comments(["/// An error: the local pass needs a global solution (`local_pass(global_pass(s), ...)` or `solve(s, ...)`)."])
+        .with_params_info(["s: Scene", "options: Map", "LocalSolution"])
+        .register_into_engine(
+            engine,
+            |_: &mut super::SceneHandle, _: Map| -> RhaiResult<LocalHandle> {
+                Err(runtime_error(
+                    "local_pass: expected a global solution as the first argument, got a scene; use local_pass(global_pass(s), #{...}) or solve(s, #{...})",
+                ))
+            },
+        );
     let c = ctx.clone();
     FuncRegistration::new("solve")
         .with_comments([
@@ -653,19 +694,19 @@ pub fn register(engine: &mut Engine, ctx: &ScriptContext) {
             "/// Radiosity [r,g,b] of the quadratic interpolant at `point` on polygon `id`.",
         ])
         .with_params_info(["id: i64", "point: Vec3", "Array"])
-        .register_into_engine(engine, |m: &mut LocalHandle, id: i64, p: Dynamic| {
+        .register_into_engine(engine, |m: &mut LocalHandle, id: Dynamic, p: Dynamic| {
             radiosity(m, id, p)
         });
     FuncRegistration::new("radiosity_bound")
         .with_comments(["/// The Shade error bound [r,g,b] (paper eqs. 2–4 for the solution's method) at `point` on polygon `id`; it bounds the error of the shaded value at that point, not the interpolation error between nodes."])
         .with_params_info(["id: i64", "point: Vec3", "Array"])
-        .register_into_engine(engine, |m: &mut LocalHandle, id: i64, p: Dynamic| {
+        .register_into_engine(engine, |m: &mut LocalHandle, id: Dynamic, p: Dynamic| {
             radiosity_bound(m, id, p)
         });
     FuncRegistration::new("triangles")
         .with_comments(["/// Elements of polygon `id`: array of `#{ local: [[u,v] ×3], world: [[x,y,z] ×3], values: [[r,g,b] ×6] (corners, then midpoints of edges 0→1, 1→2, 2→0), edges: [class ×3] }` with classes \"D0\"/\"D1\"/\"D2\"/\"mesh\"/\"boundary\" (edge i from corner i to i+1)."])
         .with_params_info(["id: i64", "Array"])
-        .register_into_engine(engine, |m: &mut LocalHandle, id: i64| triangles(m, id));
+        .register_into_engine(engine, |m: &mut LocalHandle, id: Dynamic| triangles(m, id));
     FuncRegistration::new("stats")
         .with_comments([
             "/// Statistics named as in the paper's tables: `#{ method, discontinuities, input_polygons, discontinuity_segments, cdt_elements, nodes, shading_calls, recomputed_form_factors, recomputed_visibility_terms, lost_constraint_pieces, seconds: #{ triangulation, shading, total } }` (triangulation and shading seconds are summed over polygons).",
@@ -692,14 +733,14 @@ pub fn register(engine: &mut Engine, ctx: &ScriptContext) {
     FuncRegistration::new("polygon_image")
         .with_comments(["/// Polygon `id` seen in its own plane (u right, v up): `m.polygon_image(id, #{ width: 256, height: 256, samples: 4, overlay: true/false or \"none\"/\"mesh\"/\"edges\"/\"discontinuities\" })`."])
         .with_params_info(["id: i64", "options: Map", "Image"])
-        .register_into_engine(engine, move |m: &mut LocalHandle, id: i64, map: Map| {
+        .register_into_engine(engine, move |m: &mut LocalHandle, id: Dynamic, map: Map| {
             polygon_image_local(&c, m, id, map)
         });
     let c = ctx.clone();
     FuncRegistration::new("polygon_image")
         .with_comments(["/// Polygon `id` seen in its own plane, 256×256."])
         .with_params_info(["id: i64", "Image"])
-        .register_into_engine(engine, move |m: &mut LocalHandle, id: i64| {
+        .register_into_engine(engine, move |m: &mut LocalHandle, id: Dynamic| {
             polygon_image_local(&c, m, id, Map::new())
         });
     let c = ctx.clone();
