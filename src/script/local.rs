@@ -289,8 +289,8 @@ fn id_of(m: &LocalHandle, call: &str, id: &Dynamic) -> RhaiResult<PolygonId> {
 }
 
 /// `e` with its message prefixed by `call: ` (other errors unchanged).
-fn prefixed(call: &str, e: Box<rhai::EvalAltResult>) -> Box<rhai::EvalAltResult> {
-    match *e {
+fn prefixed(call: &str, e: rhai::EvalAltResult) -> Box<rhai::EvalAltResult> {
+    match e {
         rhai::EvalAltResult::ErrorRuntime(m, p) => Box::new(rhai::EvalAltResult::ErrorRuntime(
             format!("{call}: {m}").into(),
             p,
@@ -306,7 +306,7 @@ fn point_on(
     p: &Dynamic,
 ) -> RhaiResult<(PolygonId, DVec3)> {
     let id = id_of(m, call, id)?;
-    let p = to_point(p, "point").map_err(|e| prefixed(call, e))?;
+    let p = to_point(p, "point").map_err(|e| prefixed(call, *e))?;
     if !p.is_finite() {
         return Err(runtime_error(format!(
             "{call}: expected a finite point, got {p}"
