@@ -26,12 +26,44 @@ pub fn point_polygon(x: DVec3, n: DVec3, vertices: &[DVec3], polygon_normal: DVe
     if (x - vertices[0]).dot(polygon_normal) <= 0.0 {
         return 0.0;
     }
+    // Most polygons lie wholly above the horizon: sum over them directly,
+    // without the clip's allocation (this is the innermost call of linking,
+    // refinement and shading).
+    let scale = vertices
+        .iter()
+        .map(|&p| (p - x).length())
+        .fold(0.0, f64::max);
+    let eps = HORIZON_EPS * scale;
+    if vertices.iter().all(|&p| (p - x).dot(n) >= -eps) {
+        let k = vertices.len();
+        let mut sum = 0.0;
+        for i in 0..k {
+            sum += edge_term(vertices[i] - x, vertices[(i + 1) % k] - x, n);
+        }
+        return (-sum / (2.0 * PI)).max(0.0);
+    }
     let mut rel: Vec<DVec3> = Vec::with_capacity(vertices.len() + 2);
     clip_to_horizon(vertices, x, n, &mut rel);
     if rel.len() < 3 {
         return 0.0;
     }
     contour_integral(&rel, n).max(0.0)
+}
+
+/// Points within this fraction of their distance from the horizon plane
+/// count as on it: they contribute nothing, and keeping them avoids
+/// spurious slivers.
+const HORIZON_EPS: f64 = 1e-14;
+
+/// One edge's term θ (n · û) of Lambert's sum, edge (a, b) relative to x.
+#[inline]
+fn edge_term(a: DVec3, b: DVec3, n: DVec3) -> f64 {
+    let c = a.cross(b);
+    let cl = c.length();
+    if cl == 0.0 {
+        return 0.0;
+    }
+    cl.atan2(a.dot(b)) * n.dot(c) / cl
 }
 
 /// Signed Lambert contour integral from a differential area at `x` (unit
@@ -66,15 +98,7 @@ fn contour_integral(rel: &[DVec3], n: DVec3) -> f64 {
     let k = rel.len();
     let mut sum = 0.0;
     for i in 0..k {
-        let a = rel[i];
-        let b = rel[(i + 1) % k];
-        let c = a.cross(b);
-        let cl = c.length();
-        if cl == 0.0 {
-            continue;
-        }
-        let theta = cl.atan2(a.dot(b));
-        sum += theta * n.dot(c) / cl;
+        sum += edge_term(rel[i], rel[(i + 1) % k], n);
     }
     // Seen from x the front-facing ring runs clockwise, so the raw sum is
     // negative.
@@ -89,9 +113,7 @@ fn clip_to_horizon(vertices: &[DVec3], x: DVec3, n: DVec3, out: &mut Vec<DVec3>)
         .iter()
         .map(|&p| (p - x).length())
         .fold(0.0, f64::max);
-    // Points within a hair of the horizon plane count as on it: they
-    // contribute nothing, and keeping them avoids spurious slivers.
-    let eps = 1e-14 * scale;
+    let eps = HORIZON_EPS * scale;
     for i in 0..k {
         let p = vertices[i] - x;
         let q = vertices[(i + 1) % k] - x;
@@ -133,11 +155,15 @@ pub struct FormFactorEstimate {
 }
 
 /// Absolute tolerance on the area-averaged form factor, plus a relative part.
-const FF_ABS_TOL: f64 = 1e-6;
-const FF_REL_TOL: f64 = 1e-5;
+/// 1e-3 relative gives 5e-5 on Howell's parallel squares; 1e-5 cost 6× the
+/// time of a whole global pass for no visible change in the furnace.
+const FF_ABS_TOL: f64 = 1e-5;
+const FF_REL_TOL: f64 = 1e-3;
 /// Deepest midpoint subdivision of a fan triangle (4^depth pieces at most,
-/// only next to singular edges and corners).
-const FF_MAX_DEPTH: u32 = 12;
+/// only next to shared edges and corners). Along a shared edge the number
+/// of triangles doubles per level; depth 6 keeps Howell's shared-edge case
+/// within 1e-4 at a quarter of the cost of depth 12.
+const FF_MAX_DEPTH: u32 = 6;
 
 /// Estimates F_rs from the receiver `receiver` (world vertices, ccw about
 /// `receiver_normal`) to the source `source` (world vertices, ccw about
@@ -181,18 +207,15 @@ pub fn node_to_node(
             hi = hi.max(v);
         }
     }
-    let mut tris: Vec<([DVec3; 3], f64, f64)> = Vec::with_capacity(k);
-    let mut area = 0.0;
-    for i in 0..k {
-        let t = [c, receiver[i], receiver[(i + 1) % k]];
-        let a = tri_area(&t, receiver_normal);
-        if a > 0.0 {
-            let m = tri_rule(&t, &ff, &mut lo, &mut hi);
-            tris.push((t, a, m));
-            area += a;
-        }
-    }
-    if area <= 0.0 {
+    let full_area: f64 = (1..k - 1)
+        .map(|i| {
+            tri_area(
+                &[receiver[0], receiver[i], receiver[i + 1]],
+                receiver_normal,
+            )
+        })
+        .sum();
+    if full_area <= 0.0 {
         return FormFactorEstimate {
             f: fc,
             f_center: fc,
@@ -200,19 +223,136 @@ pub fn node_to_node(
             f_max: hi,
         };
     }
-    let coarse: f64 = tris.iter().map(|t| t.1 * t.2).sum::<f64>() / area;
-    let tol = (FF_ABS_TOL + FF_REL_TOL * coarse.abs()) * area;
+    // Where the source's plane cuts the receiver (one polygon piercing or
+    // standing on another) the point factor jumps from its front-side limit
+    // to 0 behind the plane; integrating across that line would refine
+    // along it forever. Integrate over the front part only: its boundary
+    // carries the line like a shared edge, which the grading handles.
+    let front = front_part(receiver, source[0], source_normal);
+    let part: &[DVec3] = front.as_deref().unwrap_or(receiver);
+    if part.len() < 3 {
+        return FormFactorEstimate {
+            f: 0.0,
+            f_center: fc,
+            f_min: lo.min(0.0),
+            f_max: hi.max(0.0),
+        };
+    }
+    if front.is_some() {
+        lo = lo.min(0.0);
+    }
+    let pc = centroid3(part);
+    let mut tris: Vec<([DVec3; 3], f64, f64)> = Vec::with_capacity(part.len());
+    let mut coarse_integral = 0.0;
+    for i in 0..part.len() {
+        let t = [pc, part[i], part[(i + 1) % part.len()]];
+        let a = tri_area(&t, receiver_normal);
+        if a > 0.0 {
+            let m = tri_rule(&t, &ff, &mut lo, &mut hi);
+            tris.push((t, a, m));
+            coarse_integral += a * m;
+        }
+    }
+    let coarse = coarse_integral / full_area;
+    if front.is_none() && well_separated(receiver, c, source) {
+        return FormFactorEstimate {
+            f: coarse,
+            f_center: fc,
+            f_min: lo.min(coarse),
+            f_max: hi.max(coarse),
+        };
+    }
+    let tol = (FF_ABS_TOL + FF_REL_TOL * coarse.abs()) * full_area;
+    let part_area: f64 = tris.iter().map(|t| t.1).sum();
     let mut acc = 0.0;
     for (t, a, m) in tris {
-        acc += adapt(&t, a, m, tol * a / area, 0, &ff, &mut lo, &mut hi);
+        acc += adapt(&t, a, m, tol * a / part_area, 0, &ff, &mut lo, &mut hi);
     }
-    let f = acc / area;
+    let f = acc / full_area;
     FormFactorEstimate {
         f,
         f_center: fc,
         f_min: lo.min(f),
         f_max: hi.max(f),
     }
+}
+
+/// The part of a convex polygon on the front side of the plane through
+/// `origin` with normal `normal`, when the plane cuts it; `None` when the
+/// polygon lies wholly in front (or on the plane), an empty vector when it
+/// lies wholly behind.
+fn front_part(points: &[DVec3], origin: DVec3, normal: DVec3) -> Option<Vec<DVec3>> {
+    let heights: Vec<f64> = points.iter().map(|&p| (p - origin).dot(normal)).collect();
+    let scale = points
+        .iter()
+        .map(|&p| (p - origin).length())
+        .fold(0.0, f64::max);
+    let eps = 1e-12 * scale;
+    if heights.iter().all(|&h| h >= -eps) {
+        return None;
+    }
+    if heights.iter().all(|&h| h <= eps) {
+        return Some(Vec::new());
+    }
+    let k = points.len();
+    let mut out = Vec::with_capacity(k + 1);
+    for i in 0..k {
+        let j = (i + 1) % k;
+        let (hp, hq) = (heights[i], heights[j]);
+        if hp >= -eps {
+            out.push(points[i]);
+        }
+        if (hp > eps && hq < -eps) || (hp < -eps && hq > eps) {
+            let t = hp / (hp - hq);
+            out.push(points[i] + (points[j] - points[i]) * t);
+        }
+    }
+    Some(out)
+}
+
+/// The gap between two polygons measured against the first one's radius
+/// (centroid `c`) above which the point factor to the second is smooth
+/// enough over the first for the degree-2 rule: its relative error scales
+/// as (radius / gap)³, below 1e-4 here.
+const SEPARATION: f64 = 20.0;
+
+/// True when every point of `source` is at least [`SEPARATION`] radii of
+/// `receiver` (about its centroid `c`) away from `c`.
+pub fn well_separated(receiver: &[DVec3], c: DVec3, source: &[DVec3]) -> bool {
+    let r = receiver
+        .iter()
+        .map(|&p| (p - c).length_squared())
+        .fold(0.0, f64::max)
+        .sqrt();
+    let cs = centroid3(source);
+    let rs = source
+        .iter()
+        .map(|&p| (p - cs).length_squared())
+        .fold(0.0, f64::max)
+        .sqrt();
+    (c - cs).length() - rs >= SEPARATION * r
+}
+
+/// Mean of `f` over a planar convex polygon (world vertices, ccw about
+/// `normal`): the fan about the centroid, each triangle by the 3-point
+/// interior rule (degree 2), area-weighted. Never evaluates on the boundary.
+pub fn polygon_mean(points: &[DVec3], normal: DVec3, f: impl Fn(DVec3) -> f64) -> f64 {
+    let k = points.len();
+    if k < 3 {
+        return 0.0;
+    }
+    let c = centroid3(points);
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    let (mut acc, mut area) = (0.0, 0.0);
+    for i in 0..k {
+        let t = [c, points[i], points[(i + 1) % k]];
+        let a = tri_area(&t, normal);
+        if a > 0.0 {
+            acc += a * tri_rule(&t, &f, &mut lo, &mut hi);
+            area += a;
+        }
+    }
+    if area > 0.0 { acc / area } else { f(c) }
 }
 
 fn tri_area(t: &[DVec3; 3], n: DVec3) -> f64 {
@@ -652,7 +792,13 @@ mod tests {
         let e = node_to_node(&recv, DVec3::Z, &src, -DVec3::Z);
         assert!(e.f_min <= e.f && e.f <= e.f_max);
         assert!(e.f_min < exact && exact < e.f_max);
-        assert!(rel_err(e.f, exact) < 1e-5, "{} vs {exact}", e.f);
+        // Within the quadrature tolerance (FF_REL_TOL).
+        assert!(
+            rel_err(e.f, exact) < 1e-4,
+            "{} vs {exact}: {:.2e}",
+            e.f,
+            rel_err(e.f, exact)
+        );
     }
 
     /// Howell C-14: perpendicular rectangles sharing an edge of length l,

@@ -39,10 +39,9 @@ pub struct Node {
     pub segments: Vec<Segment>,
     /// The links this node gathers over (it is their receiver).
     pub links: Vec<Link>,
-    /// Radiosity gathered over this node's own links: ρ Σ F·V·B_source.
-    pub gathered: Spectrum,
-    /// Total radiosity: for a leaf E + ρ·(everything gathered on the path
-    /// from the root), for an interior node the area average of its children.
+    /// Total radiosity: for a leaf E + ρ·(what it gathers over the links on
+    /// its path from the root, see the `solve` module), for an interior node
+    /// the area average of its children.
     pub radiosity: Spectrum,
     /// Smallest leaf radiosity under this node.
     pub b_min: Spectrum,
@@ -64,7 +63,6 @@ impl Node {
             cut: None,
             segments: Vec::new(),
             links: Vec::new(),
-            gathered: Spectrum::ZERO,
             radiosity: Spectrum::ZERO,
             b_min: Spectrum::ZERO,
             b_max: Spectrum::ZERO,

@@ -1,82 +1,138 @@
-//! Gathering and push–pull (paper §2, after Hanrahan et al.): every node
-//! gathers ρ Σ F·V·B_source over its links from the previous sweep's
-//! radiosities (Jacobi, so the order of polygons does not matter), then each
-//! tree pushes gathered radiosity down to its leaves (adding emission there)
-//! and pulls area-weighted averages back up.
+//! Gathering and push–pull (paper §2, after Hanrahan et al.), with
+//! leaf-consistent form factors.
+//!
+//! Every link lives on some node A and carries F_A,S, the form factor
+//! averaged over A. Plain hierarchical radiosity gathers F_A,S·V·B_S at A
+//! and pushes the result down unchanged, so a leaf L under A receives A's
+//! average; summed over the links on L's path those averages come from
+//! different regions and need not add up to the form factors seen from L
+//! (in a closed furnace the row sums drift by several per cent at
+//! tolerance 0.05). Here each leaf gathers itself: for every link on its
+//! root-to-leaf path the point form factor to the link's source is averaged
+//! over the leaf (degree-2 rule, [`polygon_mean`]) and multiplied by the
+//! link's visibility. The links and their refinement stay those of the
+//! paper; only the weights are evaluated on the leaf, so the leaf's row sums
+//! are those of its own region (1 in a closed scene) and energy is still
+//! conserved (the leaf weights integrate to the link's F over A).
+//!
+//! The coefficients are built once per solve ([`leaf_rows`]); a sweep is then
+//! a sparse product (Jacobi: every leaf reads the previous sweep's source
+//! radiosities, so the order of polygons does not matter), followed by a
+//! pull of area-weighted averages up each tree.
 
-use super::link::NodeIndex;
+use super::link::{Link, NodeIndex, NodeRef};
 use super::node::Tree;
+use super::refine::Snapshot;
+use crate::formfactor::{centroid3, point_polygon, polygon_mean, well_separated};
 use crate::scene::Spectrum;
 
-/// One gather + push–pull sweep of `tree` given every node's radiosity of
-/// the previous sweep (`previous[polygon][node]`). Returns the largest
+/// One leaf's gather: B_leaf = E + ρ Σ coefficient · B_source.
+#[derive(Clone, Debug)]
+pub(crate) struct LeafRow {
+    pub leaf: NodeIndex,
+    pub terms: Vec<(NodeRef, f64)>,
+}
+
+/// The gather rows of every leaf of `tree` (none carry terms when the
+/// polygon reflects nothing).
+pub(crate) fn leaf_rows(tree: &Tree, rho: Spectrum, snapshot: &Snapshot) -> Vec<LeafRow> {
+    let reflects = rho.max_channel() > 0.0;
+    let normal = tree.frame.n;
+    let mut rows = Vec::new();
+    let mut path: Vec<&Link> = Vec::new();
+    // (node, number of ancestor links above it)
+    let mut stack: Vec<(NodeIndex, usize)> = vec![(0, 0)];
+    while let Some((i, above)) = stack.pop() {
+        path.truncate(above);
+        let n = &tree.nodes[i as usize];
+        if let Some([l, r]) = n.children {
+            path.extend(n.links.iter());
+            stack.push((r, path.len()));
+            stack.push((l, path.len()));
+            continue;
+        }
+        let mut terms = Vec::new();
+        if reflects {
+            terms.reserve(path.len() + n.links.len());
+            let outline = tree.world_outline(i);
+            let centre = centroid3(&outline);
+            for link in &path {
+                if link.v <= 0.0 || link.f_max <= 0.0 {
+                    continue;
+                }
+                let src = snapshot.view(link.source);
+                let sn = snapshot.normals[link.source.polygon];
+                // Far sources: the centroid rule (error ~ (radius/gap)² of
+                // a smooth factor, see `well_separated`); near ones: degree 2.
+                let f = if well_separated(&outline, centre, &src.outline) {
+                    point_polygon(centre, normal, &src.outline, sn)
+                } else {
+                    polygon_mean(&outline, normal, |x| {
+                        point_polygon(x, normal, &src.outline, sn)
+                    })
+                };
+                if f > 0.0 {
+                    terms.push((link.source, f * link.v));
+                }
+            }
+            for link in &n.links {
+                let t = link.transfer();
+                if t > 0.0 {
+                    terms.push((link.source, t));
+                }
+            }
+        }
+        rows.push(LeafRow { leaf: i, terms });
+    }
+    rows
+}
+
+/// One gather sweep of `tree` given every node's radiosity of the previous
+/// sweep (`previous[polygon][node]`), then the pull. Returns the largest
 /// change of a leaf radiosity (largest channel).
 pub(crate) fn sweep_tree(
     tree: &mut Tree,
+    rows: &[LeafRow],
     rho: Spectrum,
     emission: Spectrum,
     previous: &[Vec<Spectrum>],
 ) -> f64 {
-    for node in &mut tree.nodes {
-        let mut g = Spectrum::ZERO;
-        for l in &node.links {
-            let t = l.transfer();
-            if t != 0.0 {
-                g += previous[l.source.polygon][l.source.node as usize] * t;
-            }
-        }
-        node.gathered = rho * g;
-    }
     let mut change = 0.0f64;
-    push_pull(tree, 0, Spectrum::ZERO, emission, &mut change);
+    for row in rows {
+        let mut g = Spectrum::ZERO;
+        for &(s, c) in &row.terms {
+            g += previous[s.polygon][s.node as usize] * c;
+        }
+        let b = emission + rho * g;
+        let n = &mut tree.nodes[row.leaf as usize];
+        change = change.max((b - n.radiosity).abs().max_channel());
+        n.radiosity = b;
+        n.b_min = b;
+        n.b_max = b;
+    }
+    pull(tree);
     change
 }
 
-/// Recursion depth is bounded by the tree depth, which the minimum area
-/// bounds; an explicit stack keeps deep trees safe anyway.
-fn push_pull(
-    tree: &mut Tree,
-    root: NodeIndex,
-    down: Spectrum,
-    emission: Spectrum,
-    change: &mut f64,
-) {
-    // Post-order traversal with the pushed-down radiosity carried along.
-    let mut stack: Vec<(NodeIndex, Spectrum, bool)> = vec![(root, down, false)];
-    while let Some((i, down, visited)) = stack.pop() {
-        let idx = i as usize;
-        let here = down + tree.nodes[idx].gathered;
-        match tree.nodes[idx].children {
-            None => {
-                let b = emission + here;
-                let d = (b - tree.nodes[idx].radiosity).abs().max_channel();
-                *change = change.max(d);
-                let n = &mut tree.nodes[idx];
-                n.radiosity = b;
-                n.b_min = b;
-                n.b_max = b;
-            }
-            Some([l, r]) => {
-                if !visited {
-                    stack.push((i, down, true));
-                    stack.push((r, here, false));
-                    stack.push((l, here, false));
-                } else {
-                    let (a, b) = (&tree.nodes[l as usize], &tree.nodes[r as usize]);
-                    let w = a.area + b.area;
-                    let avg = if w > 0.0 {
-                        (a.radiosity * a.area + b.radiosity * b.area) / w
-                    } else {
-                        (a.radiosity + b.radiosity) * 0.5
-                    };
-                    let lo = a.b_min.min(b.b_min);
-                    let hi = a.b_max.max(b.b_max);
-                    let n = &mut tree.nodes[idx];
-                    n.radiosity = avg;
-                    n.b_min = lo;
-                    n.b_max = hi;
-                }
-            }
-        }
+/// Interior nodes take the area average of their children and the extremes
+/// of their leaves. Children are appended after their parent, so a reverse
+/// scan sees every child before its parent.
+fn pull(tree: &mut Tree) {
+    for i in (0..tree.nodes.len()).rev() {
+        let Some([l, r]) = tree.nodes[i].children else {
+            continue;
+        };
+        let (a, b) = (&tree.nodes[l as usize], &tree.nodes[r as usize]);
+        let w = a.area + b.area;
+        let avg = if w > 0.0 {
+            (a.radiosity * a.area + b.radiosity * b.area) / w
+        } else {
+            (a.radiosity + b.radiosity) * 0.5
+        };
+        let (lo, hi) = (a.b_min.min(b.b_min), a.b_max.max(b.b_max));
+        let n = &mut tree.nodes[i];
+        n.radiosity = avg;
+        n.b_min = lo;
+        n.b_max = hi;
     }
 }

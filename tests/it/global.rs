@@ -107,7 +107,6 @@ fn perpendicular_unit_squares_match_howell() {
 }
 
 #[test]
-#[ignore = "known open problem (issue 4): refinement near shared edges makes this run for minutes"]
 fn closed_cube_furnace() {
     let mut s = Scene::new();
     let m = Material {
@@ -137,7 +136,6 @@ fn closed_cube_furnace() {
 /// In a closed room every emitted watt is absorbed somewhere: Σ A E =
 /// Σ A (1 − ρ) H with irradiance H = (B − E)/ρ on each leaf.
 #[test]
-#[ignore = "known open problem (issue 4): refinement near shared edges makes this run for minutes"]
 fn closed_room_energy_balance() {
     let mut s = Scene::new();
     let ids = s
@@ -149,9 +147,7 @@ fn closed_room_energy_balance() {
     }
     // The ceiling emits.
     s.polygons[ids[1]].material.emission = Spectrum::splat(1.0);
-    let mut opts = GlobalOptions::with_accuracy(Accuracy::High);
-    opts.tolerance = Some(0.002);
-    let g = run(&s, None, &opts);
+    let g = run(&s, None, &GlobalOptions::with_accuracy(Accuracy::High));
     let mut emitted = 0.0;
     let mut absorbed = 0.0;
     for id in 0..s.polygons.len() {
@@ -166,7 +162,7 @@ fn closed_room_energy_balance() {
     }
     let err = rel(absorbed, emitted);
     eprintln!("energy: emitted {emitted:.6}, absorbed {absorbed:.6}, rel {err:.2e}");
-    assert!(err < 0.01, "emitted {emitted}, absorbed {absorbed}");
+    assert!(err < 0.005, "emitted {emitted}, absorbed {absorbed}");
 }
 
 /// A box on a floor under an area light, with a hand-made D0 square around
