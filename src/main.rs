@@ -66,7 +66,7 @@ struct Opts {
     #[arg(long, value_name = "N", global = true)]
     max_operations: Option<u64>,
     /// Deepest script function call nesting [default: 128].
-    #[arg(long, value_name = "N", global = true)]
+    #[arg(long, visible_alias = "max-call-depth", value_name = "N", global = true)]
     max_call_levels: Option<usize>,
     /// Deepest expression nesting [default: 256].
     #[arg(long, value_name = "N", global = true)]
@@ -80,6 +80,12 @@ struct Opts {
     /// Largest object map in entries [default: 1 000 000].
     #[arg(long, value_name = "N", global = true)]
     max_map_size: Option<usize>,
+    /// Deepest chain of nested imports [default: 32].
+    #[arg(long, value_name = "N", global = true)]
+    max_import_depth: Option<usize>,
+    /// Most pixels of one image (camera or polygon image) [default: 64 Mi].
+    #[arg(long, value_name = "N", global = true)]
+    max_image_pixels: Option<u64>,
 }
 
 impl Opts {
@@ -96,6 +102,8 @@ impl Opts {
             max_string_size: self.max_string_size.unwrap_or(d.max_string_size),
             max_array_size: self.max_array_size.unwrap_or(d.max_array_size),
             max_map_size: self.max_map_size.unwrap_or(d.max_map_size),
+            max_import_depth: self.max_import_depth.unwrap_or(d.max_import_depth),
+            max_image_pixels: self.max_image_pixels.unwrap_or(d.max_image_pixels),
             ..d
         }
     }

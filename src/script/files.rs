@@ -166,6 +166,54 @@ impl ScriptContext {
         Ok(resolved)
     }
 
+    /// Checks the `mtllib` statements of the OBJ file `obj` (already
+    /// confined): every material library it names, resolved against the
+    /// OBJ's folder as the importer will, must also lie inside the allowed
+    /// folders. A library that does not exist is left to the importer (it
+    /// warns); one outside the sandbox is refused, so `mtllib ../../x.mtl`
+    /// cannot read files the script itself may not.
+    pub fn check_obj_libraries(&self, obj: &Path) -> Result<(), FileError> {
+        let Ok(text) = std::fs::read(obj) else {
+            // The importer reports unreadable files itself.
+            return Ok(());
+        };
+        let text = String::from_utf8_lossy(&text);
+        let dir = obj.parent().unwrap_or(obj);
+        for line in text.lines() {
+            let Some(rest) = line.trim_start().strip_prefix("mtllib") else {
+                continue;
+            };
+            if !rest.starts_with(char::is_whitespace) {
+                continue;
+            }
+            let rest = rest.trim();
+            // Both readings of the line: one name per word, or one name
+            // with spaces.
+            let names = rest.split_whitespace().chain(std::iter::once(rest));
+            for name in names.filter(|n| !n.is_empty()) {
+                let lib = dir.join(name);
+                let shown = lib.display().to_string();
+                match self.confine(&shown, false) {
+                    Ok(_) => {}
+                    Err(FileError::Refused { reason, .. }) => {
+                        return Err(FileError::Refused {
+                            path: obj.display().to_string(),
+                            reason: format!("its `mtllib {name}` {reason}"),
+                        });
+                    }
+                    // `..` below a missing folder and the like: refuse too.
+                    Err(e) => {
+                        return Err(FileError::Refused {
+                            path: obj.display().to_string(),
+                            reason: format!("its `mtllib {name}` cannot be checked: {e}"),
+                        });
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// Reads a whole file through the sandbox.
     pub fn read_file(&self, path: &str) -> Result<Vec<u8>, FileError> {
         let resolved = self.resolve_read(path)?;

@@ -27,6 +27,13 @@ pub struct Limits {
     pub max_map_size: usize,
     /// Most modules one run may load.
     pub max_modules: usize,
+    /// Deepest chain of nested imports (a module importing a module …).
+    /// Cycles are refused whatever this is.
+    pub max_import_depth: usize,
+    /// Most pixels (width × height) of one image a script may ask for:
+    /// cameras and in-plane polygon images. 64 Mpixel is a 12 bytes/pixel,
+    /// 768 MB linear buffer.
+    pub max_image_pixels: u64,
     /// Stack reserved for the thread that runs scripts (bytes): Rhai
     /// recurses on the native stack, so deep call levels need room.
     pub stack_size: usize,
@@ -43,12 +50,28 @@ impl Default for Limits {
             max_array_size: 10_000_000,
             max_map_size: 1_000_000,
             max_modules: 1_000,
+            max_import_depth: 32,
+            max_image_pixels: 64 * 1024 * 1024,
             stack_size: 256 * 1024 * 1024,
         }
     }
 }
 
 impl Limits {
+    /// `Err` with a message naming `call`, the size asked for and the limit
+    /// when a `width` × `height` image has more than
+    /// [`Limits::max_image_pixels`] pixels.
+    pub fn check_image_pixels(&self, call: &str, width: u32, height: u32) -> Result<(), String> {
+        let pixels = u64::from(width) * u64::from(height);
+        if pixels > self.max_image_pixels {
+            return Err(format!(
+                "{call}: {width}×{height} is {pixels} pixels, more than the sandbox limit of {} (raise it with --max-image-pixels)",
+                self.max_image_pixels
+            ));
+        }
+        Ok(())
+    }
+
     /// Installs the limits on `engine`.
     pub fn apply(&self, engine: &mut Engine) {
         engine

@@ -539,6 +539,9 @@ fn polygon_image_local(
         render: render_options(&o, call)?,
         ..defaults
     };
+    ctx.limits()
+        .check_image_pixels(call, opts.width, opts.height)
+        .map_err(runtime_error)?;
     let overlay = read_overlay(&o, call)?;
     let segs: Vec<PlaneSegment> = match overlay.as_str() {
         "mesh" => mesh_edges(m, id)

@@ -23,7 +23,7 @@ use rhai::{Array, Dynamic, Engine, FuncRegistration, Map};
 #[derive(Clone, Debug)]
 pub struct PlotHandle(PlotSpec);
 
-fn camera(map: Map) -> RhaiResult<Camera> {
+fn camera(limits: &super::Limits, map: Map) -> RhaiResult<Camera> {
     let call = "camera";
     let o = Options::new(
         call,
@@ -47,6 +47,9 @@ fn camera(map: Map) -> RhaiResult<Camera> {
         })
     };
     let (w, h) = (side("width", 320)?, side("height", 240)?);
+    limits
+        .check_image_pixels(call, w, h)
+        .map_err(runtime_error)?;
     Camera::new(eye, target, up, fov, w, h).map_err(|e| lib_error(call, e))
 }
 
@@ -225,7 +228,10 @@ pub fn register(engine: &mut Engine, ctx: &ScriptContext) {
     FuncRegistration::new("camera")
         .with_comments(["/// A pinhole camera: `camera(#{ eye, target, up: [0,1,0], fov: 60 (degrees, horizontal), width: 320, height: 240 })`."])
         .with_params_info(["options: Map", "Camera"])
-        .register_into_engine(engine, camera);
+        .register_into_engine(engine, {
+            let limits = ctx.limits().clone();
+            move |map: Map| camera(&limits, map)
+        });
     let c = ctx.clone();
     FuncRegistration::new("render")
         .with_comments(["/// Renders radiance B/π of the flat global leaves: `g.render(cam, #{ samples: 4, overlay: \"none\"/\"leaves\"/\"edges\"/\"discontinuities\" })`."])

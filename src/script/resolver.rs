@@ -2,12 +2,19 @@
 //! to it: the path is canonicalised and must stay inside, unlike Rhai's
 //! `FileModuleResolver`), then from the standard library embedded in the
 //! binary, so `import "shapes"` works from anywhere.
+//!
+//! Imports nest (a module may import others). A module that is still being
+//! loaded when it is imported again is a cycle: the import fails with the
+//! chain (`a.rhai → b.rhai → a.rhai`) instead of recursing until the stack
+//! overflows. Chains deeper than [`super::Limits::max_import_depth`] fail
+//! the same way.
 
 use super::ScriptContext;
 use rhai::{Engine, EvalAltResult, Module, ModuleResolver, Position, Scope};
 use std::collections::HashMap;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
+use std::thread::ThreadId;
 
 /// A loaded module, shared between imports.
 type SharedModule = Arc<Module>;
@@ -24,6 +31,27 @@ pub const STDLIB: &[(&str, &str)] = &[
 pub struct Resolver {
     ctx: ScriptContext,
     cache: Mutex<HashMap<String, SharedModule>>,
+    /// Per thread, the display names of the modules being loaded, outermost
+    /// first (a module's imports run on the thread that imports it).
+    loading: Mutex<HashMap<ThreadId, Vec<(String, String)>>>,
+}
+
+/// Pops the innermost loading module when the load ends, however it ends.
+struct LoadingGuard<'a> {
+    loading: &'a Mutex<HashMap<ThreadId, Vec<(String, String)>>>,
+}
+
+impl Drop for LoadingGuard<'_> {
+    fn drop(&mut self) {
+        let mut map = self.loading.lock().unwrap_or_else(|e| e.into_inner());
+        let id = std::thread::current().id();
+        if let Some(stack) = map.get_mut(&id) {
+            stack.pop();
+            if stack.is_empty() {
+                map.remove(&id);
+            }
+        }
+    }
 }
 
 impl Resolver {
@@ -32,7 +60,59 @@ impl Resolver {
         Resolver {
             ctx,
             cache: Mutex::new(HashMap::new()),
+            loading: Mutex::new(HashMap::new()),
         }
+    }
+
+    /// How `key` (a canonical path or `<stdlib>/name`) is named in chains:
+    /// relative to the script's folder when inside it.
+    fn display_name(&self, key: &str) -> String {
+        let p = std::path::Path::new(key);
+        match p.strip_prefix(self.ctx.script_dir()) {
+            Ok(rel) => rel.display().to_string(),
+            Err(_) => key.to_string(),
+        }
+    }
+
+    /// Marks `key` as loading on this thread, or explains the cycle (or the
+    /// too-deep chain) that importing it would make. The script file being
+    /// run counts as the outermost module, so importing it back is a cycle.
+    fn enter(&self, key: &str) -> Result<LoadingGuard<'_>, String> {
+        let mut map = self.loading.lock().unwrap_or_else(|e| e.into_inner());
+        let stack = map.entry(std::thread::current().id()).or_default();
+        if stack.is_empty()
+            && let Some(me) = self.ctx.script_file()
+        {
+            let k = me.display().to_string();
+            stack.push((self.display_name(&k), k));
+        }
+        let chain = |stack: &[(String, String)], last: String| {
+            stack
+                .iter()
+                .map(|(n, _)| n.clone())
+                .chain(std::iter::once(last))
+                .collect::<Vec<_>>()
+                .join(" → ")
+        };
+        if let Some(i) = stack.iter().position(|(_, k)| k == key) {
+            return Err(format!(
+                "import cycle: {}",
+                chain(&stack[i..], self.display_name(key))
+            ));
+        }
+        let max = self.ctx.limits().max_import_depth;
+        // The script file itself is not an import.
+        let depth = stack.len() - usize::from(self.ctx.script_file().is_some());
+        if depth >= max {
+            return Err(format!(
+                "imports nested more than {max} deep (raise --max-import-depth): {}",
+                chain(stack, self.display_name(key))
+            ));
+        }
+        stack.push((self.display_name(key), key.to_string()));
+        Ok(LoadingGuard {
+            loading: &self.loading,
+        })
     }
 
     /// The file `name` (with `.rhai` appended when missing) inside the
@@ -103,6 +183,7 @@ impl ModuleResolver for Resolver {
         {
             return Ok(m.clone());
         }
+        let _guard = self.enter(&key).map_err(refuse)?;
         let mut ast = engine.compile(&source).map_err(|e| in_module(e.into()))?;
         ast.set_source(key.as_str());
         let module: SharedModule =

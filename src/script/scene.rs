@@ -267,6 +267,8 @@ fn register_scene(engine: &mut Engine, ctx: &ScriptContext) {
             let file = c
                 .resolve_read(path)
                 .map_err(|e| runtime_error(format!("load_obj: {e}")))?;
+            c.check_obj_libraries(&file)
+                .map_err(|e| runtime_error(format!("load_obj: {e}")))?;
             let scene = crate::scene::obj::load_obj(&file)
                 .map_err(|e| runtime_error(format!("load_obj: {e}")))?;
             Ok(SceneHandle::new(scene))
