@@ -5,6 +5,7 @@ mod disc;
 mod global;
 mod local;
 mod obj;
+mod reliability;
 mod render;
 mod scripts;
 mod trace;

@@ -1,0 +1,989 @@
+//! Reliability and security promises (issue 8), each checked so that it
+//! fails if the promise breaks: import cycles, the script sandbox (limits,
+//! paths, self-overwrite, `eval`), limits set from the command line,
+//! cancellation (library, script and CLI, with no partial files),
+//! determinism of the whole pipeline across thread counts, budgets, and
+//! fuzz-like property tests (no panic on arbitrary OBJ text or scripts).
+
+use penumbra::control::Control;
+use penumbra::geom::DVec3;
+use penumbra::script::{self, ErrorKind, Limits, ScriptContext, ScriptError, Settings};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+// ---------------------------------------------------------------------------
+// Helpers.
+
+/// A temporary tree: scripts live in `work/`, output goes to `out/`, and
+/// the root (outside both) holds files scripts must not reach.
+struct Sandbox {
+    dir: tempfile::TempDir,
+}
+
+impl Sandbox {
+    fn new() -> Sandbox {
+        let sb = Sandbox {
+            dir: tempfile::tempdir().unwrap(),
+        };
+        std::fs::create_dir_all(sb.work()).unwrap();
+        sb
+    }
+
+    fn root(&self) -> &Path {
+        self.dir.path()
+    }
+
+    fn work(&self) -> PathBuf {
+        self.dir.path().join("work")
+    }
+
+    fn out(&self) -> PathBuf {
+        self.dir.path().join("out")
+    }
+
+    fn write(&self, name: &str, text: &str) -> PathBuf {
+        let p = self.work().join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
+    fn settings(&self, limits: Limits) -> (Settings, Arc<Mutex<Vec<String>>>) {
+        let lines = Arc::new(Mutex::new(Vec::new()));
+        let sink = lines.clone();
+        let s = Settings {
+            out_dir: Some(self.out()),
+            quiet: true,
+            limits,
+            output: Some(Arc::new(move |l: &str| {
+                sink.lock().unwrap().push(l.to_string())
+            })),
+            ..Settings::default()
+        };
+        (s, lines)
+    }
+
+    /// Runs `source` saved as `work/name`; the printed lines or the error.
+    fn run_with(
+        &self,
+        name: &str,
+        source: &str,
+        limits: Limits,
+    ) -> Result<Vec<String>, ScriptError> {
+        let file = self.write(name, source);
+        let (s, lines) = self.settings(limits);
+        let _ = script::run_file(&file, s, &[])?;
+        let l = lines.lock().unwrap().clone();
+        Ok(l)
+    }
+
+    fn run(&self, source: &str) -> Result<Vec<String>, ScriptError> {
+        self.run_with("test.rhai", source, Limits::default())
+    }
+
+    fn err_with(&self, source: &str, limits: Limits) -> ScriptError {
+        match self.run_with("test.rhai", source, limits) {
+            Ok(out) => panic!("expected an error from {source:?}, got output {out:?}"),
+            Err(e) => e,
+        }
+    }
+
+    fn err(&self, source: &str) -> ScriptError {
+        self.err_with(source, Limits::default())
+    }
+}
+
+fn assert_msg(e: &ScriptError, needle: &str) {
+    assert!(e.message.contains(needle), "expected {needle:?} in:\n{e}");
+}
+
+/// Files whose name marks an unfinished atomic write, anywhere under `dir`.
+fn temp_files(dir: &Path) -> Vec<PathBuf> {
+    let mut found = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        let Ok(entries) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for e in entries.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if e.file_name().to_string_lossy().contains(".tmp-") {
+                found.push(p);
+            }
+        }
+    }
+    found
+}
+
+/// A floor, a box standing on it and a square lamp above: a scene with an
+/// occluder, small enough for every stage to run in well under a second.
+const SMALL_SCENE_RHAI: &str = r#"
+let s = scene();
+let grey = diffuse(0.5);
+s.add_quad([0, 0, 0], [0, 0, 2], [2, 0, 0], grey);
+s.add_box([0.8, 0, 0.8], [1.2, 0.4, 1.2], grey);
+s.add_quad([0.8, 1.5, 0.8], [0.4, 0, 0], [0, 0, 0.4], material(#{ emission: [5, 5, 5] }));
+"#;
+
+// ---------------------------------------------------------------------------
+// 1. Import cycles and depth.
+
+#[test]
+fn import_cycle_is_an_error_naming_the_chain() {
+    let sb = Sandbox::new();
+    sb.write("a.rhai", "import \"b\" as b;\nfn fa() { 1 }\n");
+    sb.write("b.rhai", "import \"a\" as a;\nfn fb() { 2 }\n");
+    let e = sb.err("import \"a\" as a;\nprint(a::fa());\n");
+    assert_eq!(e.kind, ErrorKind::Runtime, "{e}");
+    assert_msg(&e, "import cycle: a.rhai → b.rhai → a.rhai");
+    assert_eq!(e.line, Some(1), "{e}");
+
+    // A module importing itself.
+    sb.write("me.rhai", "import \"me\" as me;\n");
+    assert_msg(
+        &sb.err("import \"me\" as m;"),
+        "import cycle: me.rhai → me.rhai",
+    );
+
+    // Importing the running script back closes a cycle through it.
+    sb.write("back.rhai", "import \"test\" as t;\n");
+    assert_msg(
+        &sb.err("import \"back\" as b;"),
+        "import cycle: test.rhai → back.rhai → test.rhai",
+    );
+
+    // A diamond (two modules sharing a third) is not a cycle.
+    sb.write("c.rhai", "fn fc() { 3 }\n");
+    sb.write("l.rhai", "import \"c\" as c;\nfn fl() { c::fc() }\n");
+    sb.write("r.rhai", "import \"c\" as c;\nfn fr() { c::fc() }\n");
+    assert_eq!(
+        sb.run("import \"l\" as l; import \"r\" as r; print(l::fl() + r::fr());")
+            .unwrap(),
+        vec!["6"]
+    );
+}
+
+#[test]
+fn import_chains_deeper_than_the_limit_are_refused() {
+    let sb = Sandbox::new();
+    let n = 12;
+    for i in 0..n {
+        sb.write(
+            &format!("m{i}.rhai"),
+            &format!("import \"m{}\" as next;\nfn depth() {{ next::depth() + 1 }}\n", i + 1),
+        );
+    }
+    sb.write(&format!("m{n}.rhai"), "fn depth() { 0 }\n");
+    let src = "import \"m0\" as m;\nprint(m::depth());\n";
+    let deep = Limits {
+        max_import_depth: 8,
+        ..Limits::default()
+    };
+    let e = sb.err_with(src, deep);
+    assert_msg(&e, "imports nested more than 8 deep");
+    assert_msg(&e, "m0.rhai → m1.rhai");
+    // The default (32) allows the chain.
+    assert_eq!(sb.run(src).unwrap(), vec![n.to_string()]);
+}
+
+// ---------------------------------------------------------------------------
+// 2. Sandbox.
+
+#[test]
+fn operation_call_depth_and_size_limits_stop_scripts() {
+    let sb = Sandbox::new();
+    let ops = Limits {
+        max_operations: 100_000,
+        ..Limits::default()
+    };
+    let t = Instant::now();
+    let e = sb.err_with("let x = 0;\nwhile true { x += 1; }\n", ops);
+    assert_msg(&e, "too many operations");
+    assert!(t.elapsed() < Duration::from_secs(3));
+
+    let calls = Limits {
+        max_call_levels: 16,
+        ..Limits::default()
+    };
+    let src = "fn down(n) { if n == 0 { 0 } else { down(n - 1) + 1 } }\nprint(down(40));";
+    assert_msg(&sb.err_with(src, calls), "too many nested function calls");
+    assert_eq!(sb.run(src).unwrap(), vec!["40"]);
+
+    let small = Limits {
+        max_string_size: 1000,
+        max_array_size: 1000,
+        max_map_size: 100,
+        ..Limits::default()
+    };
+    let e = sb.err_with("let s = \"x\"; for i in 0..20 { s += s; }", small.clone());
+    assert_msg(&e, "exceeds the sandbox limit");
+    let e = sb.err_with("let a = [0]; a.pad(5000, 1);", small.clone());
+    assert_msg(&e, "exceeds the sandbox limit");
+    let e = sb.err_with("let a = []; for i in 0..5000 { a.push(i); }", small.clone());
+    assert_msg(&e, "exceeds the sandbox limit");
+    let e = sb.err_with(
+        "let m = #{}; for i in 0..500 { m[`k${i}`] = i; }",
+        small.clone(),
+    );
+    assert_msg(&e, "exceeds the sandbox limit");
+    // Under the limits the same shapes are fine.
+    sb.run_with(
+        "ok.rhai",
+        "let s = \"x\"; for i in 0..5 { s += s; } let m = #{}; for i in 0..50 { m[`k${i}`] = i; }",
+        small,
+    )
+    .unwrap();
+}
+
+#[test]
+fn eval_is_refused_in_every_spelling() {
+    let sb = Sandbox::new();
+    for src in [
+        "let x = eval(\"40 + 2\"); print(x);",
+        "let f = Fn(\"eval\"); print(f.call(\"40 + 2\"));",
+        "print(call(Fn(\"eval\"), \"40 + 2\"));",
+        "print(\"40 + 2\".eval());",
+    ] {
+        let e = sb.err(src);
+        assert!(e.message.contains("eval"), "{src}: {e}");
+    }
+}
+
+/// One call per file-touching binding; `{}` is replaced by the path.
+/// Every binding in `src/script` that reads or writes a file is here (see
+/// `every_file_binding_is_covered`).
+const READERS: &[(&str, &str)] = &[
+    ("load_obj", r#"load_obj("{}")"#),
+    ("read_csv", r#"read_csv("{}")"#),
+    ("read_text", r#"read_text("{}")"#),
+];
+const WRITERS: &[(&str, &str)] = &[
+    ("write_csv", r#"write_csv("{}", ["a"], [[1]])"#),
+    ("write_text", r#"write_text("{}", "x")"#),
+    ("img.save", r#"img.save("{}")"#),
+    ("img.save(opts)", r#"img.save("{}", #{ exposure: 0.0 })"#),
+    ("plot.save", r#"p.save("{}")"#),
+    ("m.save_mesh", r#"m.save_mesh("{}")"#),
+    ("m.save_mesh(opts)", r#"m.save_mesh("{}", #{ subdivisions: 1 })"#),
+    ("plane.save", r#"plane.save("{}")"#),
+];
+
+/// A script preamble making `img`, `p`, `m` and `plane` for the writers.
+fn writer_preamble() -> String {
+    format!(
+        "{SMALL_SCENE_RHAI}
+let g = global_pass(s, #{{ accuracy: \"low\" }});
+let m = local_pass(g, #{{ max_triangles: 64 }});
+let img = g.render(camera(#{{ eye: [1, 1, 3], target: [1, 0, 1], width: 8, height: 6 }}));
+let plane = m.polygon_image(0, #{{ width: 8, height: 8 }});
+let p = plot(#{{ x: [1, 2], y: [1, 4] }});
+"
+    )
+}
+
+/// Runs every call on every path in one script; returns, per call and
+/// path, the error message ("OK: ..." when it did not fail).
+fn try_all(sb: &Sandbox, calls: &[(&str, &str)], paths: &[String]) -> Vec<(String, String)> {
+    let mut src = writer_preamble();
+    let mut cases = Vec::new();
+    for (name, call) in calls {
+        for p in paths {
+            let ext = match *name {
+                "load_obj" => "obj",
+                "read_csv" | "write_csv" => "csv",
+                "m.save_mesh" | "m.save_mesh(opts)" => "ply",
+                n if n.contains("save") => "png",
+                _ => "txt",
+            };
+            let path = p.replace("EXT", ext);
+            src.push_str(&format!(
+                "try {{ {}; print(\"OK: {name}\"); }} catch (e) {{ print(`${{e}}`); }}\n",
+                call.replace("{}", &path)
+            ));
+            cases.push((format!("{name}({path})"), path));
+        }
+    }
+    let out = sb.run_with("probe.rhai", &src, Limits::default()).unwrap();
+    assert_eq!(out.len(), cases.len(), "{out:?}");
+    cases.into_iter().map(|(c, _)| c).zip(out).collect()
+}
+
+#[test]
+fn path_traversal_is_refused_by_every_file_binding() {
+    let sb = Sandbox::new();
+    let root = sb.root().to_path_buf();
+    // Files outside the sandbox worth stealing or clobbering.
+    for ext in ["obj", "csv", "txt", "png", "ply"] {
+        std::fs::write(root.join(format!("secret.{ext}")), "v 0 0 0\n").unwrap();
+    }
+    // Symlinks inside the script folder pointing outside it.
+    #[cfg(unix)]
+    {
+        for ext in ["obj", "csv", "txt"] {
+            std::os::unix::fs::symlink(
+                root.join(format!("secret.{ext}")),
+                sb.work().join(format!("link.{ext}")),
+            )
+            .unwrap();
+        }
+        std::os::unix::fs::symlink(&root, sb.work().join("up")).unwrap();
+    }
+    let outside = tempfile::tempdir().unwrap();
+    let abs = outside.path().join("abs.EXT").display().to_string();
+    let mut reads = vec![
+        "../secret.EXT".to_string(),
+        "sub/../../secret.EXT".to_string(),
+        root.join("secret.EXT").display().to_string(),
+        "/etc/passwd".to_string(),
+    ];
+    let mut writes = vec![
+        "../evil.EXT".to_string(),
+        "new/../../evil.EXT".to_string(),
+        abs.clone(),
+        "../out/../evil2.EXT".to_string(),
+    ];
+    if cfg!(unix) {
+        reads.push("link.EXT".into());
+        reads.push("up/secret.EXT".into());
+        writes.push("up/evil3.EXT".into());
+    }
+    for (case, msg) in try_all(&sb, READERS, &reads)
+        .into_iter()
+        .chain(try_all(&sb, WRITERS, &writes))
+    {
+        assert!(
+            msg.contains("refused") && msg.contains("outside the allowed folders"),
+            "{case}: {msg}"
+        );
+    }
+    // Nothing was written outside.
+    let stray: Vec<_> = std::fs::read_dir(&root)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().to_string())
+        .filter(|n| n.starts_with("evil"))
+        .collect();
+    assert!(stray.is_empty(), "{stray:?}");
+    assert_eq!(std::fs::read_dir(outside.path()).unwrap().count(), 0);
+    assert!(temp_files(sb.root()).is_empty());
+
+    // The same calls inside the sandbox succeed (so the probe can fail).
+    std::fs::write(sb.work().join("in.obj"), "v 0 0 0\nv 1 0 0\nv 0 0 1\nf 1 2 3\n").unwrap();
+    std::fs::write(sb.work().join("in.csv"), "a\n1\n").unwrap();
+    std::fs::write(sb.work().join("in.txt"), "x").unwrap();
+    for (case, msg) in try_all(&sb, READERS, &["in.EXT".to_string()])
+        .into_iter()
+        .chain(try_all(&sb, WRITERS, &["ok/w.EXT".to_string()]))
+    {
+        assert!(msg.starts_with("OK"), "{case}: {msg}");
+    }
+}
+
+#[test]
+fn obj_material_libraries_outside_the_sandbox_are_refused() {
+    let sb = Sandbox::new();
+    std::fs::write(sb.root().join("secret.mtl"), "newmtl m\nKd 0.5 0.5 0.5\n").unwrap();
+    let obj = "v 0 0 0\nv 1 0 0\nv 0 0 1\nf 1 2 3\n";
+    for lib in ["../secret.mtl", "/etc/passwd", "ok.mtl ../secret.mtl"] {
+        sb.write("x.obj", &format!("mtllib {lib}\n{obj}"));
+        let e = sb.err("load_obj(\"x.obj\")");
+        assert_msg(&e, "refused");
+        assert_msg(&e, "mtllib");
+    }
+    // A library next to the OBJ (or a missing one: a warning) is fine.
+    std::fs::write(sb.work().join("ok.mtl"), "newmtl m\nKd 0.5 0.5 0.5\n").unwrap();
+    sb.write("x.obj", &format!("mtllib ok.mtl\nusemtl m\n{obj}"));
+    sb.run("load_obj(\"x.obj\")").unwrap();
+    sb.write("x.obj", &format!("mtllib missing.mtl\n{obj}"));
+    sb.run("load_obj(\"x.obj\")").unwrap();
+}
+
+#[test]
+fn a_script_may_not_overwrite_itself_by_any_spelling() {
+    let sb = Sandbox::new();
+    let me = sb.work().join("probe.rhai");
+    let spellings = [
+        "probe.rhai".to_string(),
+        "./probe.rhai".to_string(),
+        "sub/../probe.rhai".to_string(),
+        me.display().to_string(),
+    ];
+    let writers: Vec<(&str, &str)> = WRITERS
+        .iter()
+        .copied()
+        .filter(|(n, _)| !n.contains("opts"))
+        .collect();
+    for (case, msg) in try_all(&sb, &writers, &spellings) {
+        assert!(msg.contains("may not overwrite itself"), "{case}: {msg}");
+    }
+    let text = std::fs::read_to_string(&me).unwrap();
+    assert!(text.contains("global_pass"), "the script was overwritten");
+}
+
+#[test]
+fn every_file_binding_is_covered() {
+    // A binding that touches files goes through the sandbox helpers; each
+    // helper call site must belong to a binding the tests above probe.
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("src/script");
+    let mut sites = Vec::new();
+    for f in ["scene.rs", "render.rs", "local.rs", "global.rs", "disc.rs"] {
+        let text = std::fs::read_to_string(dir.join(f)).unwrap();
+        for (i, line) in text.lines().enumerate() {
+            if ["resolve_read(", "resolve_write(", "read_file(", "write_file(", "writable("]
+                .iter()
+                .any(|n| line.contains(n))
+                && !line.trim_start().starts_with("//")
+                && !line.contains("fn writable(")
+            {
+                sites.push(format!("{f}:{}", i + 1));
+            }
+            assert!(
+                !line.contains("std::fs::write") && !line.contains("File::create"),
+                "{f}:{}: writes a file without the sandbox",
+                i + 1
+            );
+        }
+    }
+    // load_obj (scene.rs), image/plot save (render.rs ×2), save_mesh and
+    // polygon images' save path (local.rs). A new site means a new binding
+    // to add to READERS/WRITERS above, then to this count.
+    assert_eq!(sites.len(), 4, "file-touching call sites: {sites:?}");
+}
+
+// ---------------------------------------------------------------------------
+// Limits from the command line.
+
+fn penumbra_cmd(dir: &Path) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_penumbra"));
+    c.current_dir(dir).arg("--quiet").arg("--out").arg(dir.join("out"));
+    c
+}
+
+/// Runs `penumbra FLAGS run file`; (exit code, stderr).
+fn cli(dir: &Path, flags: &[&str], file: &Path) -> (i32, String) {
+    let o = penumbra_cmd(dir)
+        .args(flags)
+        .arg("run")
+        .arg(file)
+        .output()
+        .unwrap();
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn command_line_flags_change_the_limits() {
+    let sb = Sandbox::new();
+    let cases: &[(&str, &str, &str, &str)] = &[
+        (
+            "--max-operations",
+            "2000",
+            "let x = 0; for i in 0..10000 { x += i; }",
+            "too many operations",
+        ),
+        (
+            "--max-call-depth",
+            "5",
+            "fn d(n) { if n == 0 { 0 } else { d(n - 1) } } d(20);",
+            "too many nested function calls",
+        ),
+        (
+            "--max-call-levels",
+            "5",
+            "fn d(n) { if n == 0 { 0 } else { d(n - 1) } } d(20);",
+            "too many nested function calls",
+        ),
+        (
+            "--max-string-size",
+            "100",
+            "let s = \"\"; for i in 0..200 { s += \"x\"; }",
+            "exceeds the sandbox limit",
+        ),
+        (
+            "--max-array-size",
+            "50",
+            "let a = []; for i in 0..100 { a.push(i); }",
+            "exceeds the sandbox limit",
+        ),
+        (
+            "--max-map-size",
+            "10",
+            "let m = #{}; for i in 0..20 { m[`k${i}`] = i; }",
+            "exceeds the sandbox limit",
+        ),
+        (
+            "--max-image-pixels",
+            "100",
+            "camera(#{ eye: [0, 0, 1], target: [0, 0, 0], width: 20, height: 20 });",
+            "more than the sandbox limit of 100",
+        ),
+    ];
+    for (i, (flag, value, src, needle)) in cases.iter().enumerate() {
+        let file = sb.write(&format!("c{i}.rhai"), src);
+        let (code, err) = cli(sb.root(), &[], &file);
+        assert_eq!(code, 0, "{flag}: the default limit should allow it: {err}");
+        let (code, err) = cli(sb.root(), &[flag, value], &file);
+        assert_eq!(code, 1, "{flag} {value}: {err}");
+        assert!(err.contains(needle), "{flag} {value}: {err}");
+    }
+    // Import depth.
+    sb.write("i0.rhai", "import \"i1\" as n;");
+    sb.write("i1.rhai", "import \"i2\" as n;");
+    sb.write("i2.rhai", "");
+    let file = sb.write("imp.rhai", "import \"i0\" as n;");
+    assert_eq!(cli(sb.root(), &[], &file).0, 0);
+    let (code, err) = cli(sb.root(), &["--max-import-depth", "2"], &file);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("imports nested more than 2 deep"), "{err}");
+}
+
+// ---------------------------------------------------------------------------
+// 3. Cancellation.
+
+/// Cancels `control` after `delay`; returns when the flag was set.
+fn cancel_after(control: &Control, delay: Duration) -> std::thread::JoinHandle<Instant> {
+    let c = control.clone();
+    std::thread::spawn(move || {
+        std::thread::sleep(delay);
+        c.cancel();
+        Instant::now()
+    })
+}
+
+#[test]
+fn cancelling_a_global_pass_returns_cancelled_within_a_second() {
+    use penumbra::global::{Accuracy, GlobalError, GlobalOptions, global_pass};
+    let scene = penumbra::scene::library::gallery().unwrap();
+    let tracer = penumbra::trace::Tracer::new(&scene);
+    let control = Control::none();
+    let opts = GlobalOptions::with_accuracy(Accuracy::High);
+    let flagged = cancel_after(&control, Duration::from_millis(300));
+    let started = Instant::now();
+    let r = global_pass(&scene, &tracer, None, &opts, &control);
+    let done = Instant::now();
+    let flagged = flagged.join().unwrap();
+    assert!(
+        done >= flagged,
+        "the pass finished in {:?}, before the cancellation: make the test scene harder",
+        done - started
+    );
+    assert!(
+        matches!(r, Err(GlobalError::Cancelled(_))),
+        "expected Cancelled, got {:?}",
+        r.map(|g| g.stats)
+    );
+    let lag = done - flagged;
+    assert!(lag < Duration::from_secs(1), "stopped {lag:?} after the flag");
+}
+
+#[test]
+fn cancelling_a_script_inside_a_stage_returns_cancelled_within_a_second() {
+    let sb = Sandbox::new();
+    let file = sb.write(
+        "long.rhai",
+        "let s = scene_library(\"gallery\");\nlet g = global_pass(s, #{ accuracy: \"high\" });\nwrite_text(out_path(\"after.txt\"), \"x\");\n",
+    );
+    let (s, _) = sb.settings(Limits::default());
+    let flagged = cancel_after(&s.control, Duration::from_millis(500));
+    let r = script::run_file(&file, s, &[]);
+    let done = Instant::now();
+    let flagged = flagged.join().unwrap();
+    assert!(done >= flagged, "the script finished before the cancellation");
+    let e = r.unwrap_err();
+    assert_eq!(e.kind, ErrorKind::Cancelled, "{e}");
+    assert!(done - flagged < Duration::from_secs(1), "{:?}", done - flagged);
+    assert!(!sb.out().join("after.txt").exists());
+}
+
+#[cfg(unix)]
+#[test]
+fn penumbra_run_exits_130_on_ctrl_c_and_leaves_no_partial_files() {
+    use std::io::BufRead;
+    let sb = Sandbox::new();
+    let file = sb.write(
+        "long.rhai",
+        "write_text(out_path(\"before.txt\"), \"complete\");\nprint(\"ready\");\nlet s = scene_library(\"gallery\");\nlet g = global_pass(s, #{ accuracy: \"high\" });\nwrite_text(out_path(\"after.txt\"), \"x\");\n",
+    );
+    let mut child = penumbra_cmd(sb.root())
+        .arg("run")
+        .arg(&file)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdout = std::io::BufReader::new(child.stdout.take().unwrap());
+    let mut line = String::new();
+    stdout.read_line(&mut line).unwrap();
+    assert_eq!(line.trim(), "ready");
+    std::thread::sleep(Duration::from_millis(300));
+    let sent = Instant::now();
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let status = child.wait().unwrap();
+    let lag = sent.elapsed();
+    let mut err = String::new();
+    if let Some(mut e) = child.stderr.take() {
+        std::io::Read::read_to_string(&mut e, &mut err).unwrap();
+    }
+    assert_eq!(status.code(), Some(130), "{err}");
+    assert!(err.contains("cancelled"), "{err}");
+    assert!(lag < Duration::from_secs(2), "exited {lag:?} after Ctrl-C");
+    assert_eq!(
+        std::fs::read_to_string(sb.out().join("before.txt")).unwrap(),
+        "complete"
+    );
+    assert!(!sb.out().join("after.txt").exists());
+    assert!(temp_files(sb.root()).is_empty(), "{:?}", temp_files(sb.root()));
+}
+
+#[test]
+fn a_failed_atomic_write_leaves_neither_a_temp_file_nor_a_partial_target() {
+    use penumbra::script::files::write_atomic;
+    let d = tempfile::tempdir().unwrap();
+    // The target is a non-empty folder: the rename fails after the temp
+    // file was written.
+    let target = d.path().join("taken");
+    std::fs::create_dir_all(target.join("inside")).unwrap();
+    assert!(write_atomic(&target, b"data").is_err());
+    assert!(temp_files(d.path()).is_empty(), "{:?}", temp_files(d.path()));
+    assert!(target.is_dir());
+    // A successful write replaces the old content whole.
+    let f = d.path().join("f.txt");
+    write_atomic(&f, b"old").unwrap();
+    write_atomic(&f, b"new content").unwrap();
+    assert_eq!(std::fs::read(&f).unwrap(), b"new content");
+    assert!(temp_files(d.path()).is_empty());
+}
+
+// ---------------------------------------------------------------------------
+// 4. Determinism of the whole pipeline.
+
+#[test]
+fn whole_pipeline_gives_identical_bits_on_one_and_two_threads() {
+    use penumbra::disc::{DiscontinuityOptions, locate};
+    use penumbra::global::{Accuracy, GlobalOptions, global_pass};
+    use penumbra::local::{LocalOptions, local_pass};
+    use penumbra::render::{Camera, RenderOptions, SaveOptions, render};
+    use penumbra::scene::{Material, Scene, Spectrum};
+    use penumbra::trace::Tracer;
+
+    let mut scene = Scene::new();
+    let grey = Material::diffuse(Spectrum::splat(0.5));
+    let floor = scene
+        .add_quad(
+            DVec3::ZERO,
+            DVec3::new(0.0, 0.0, 2.0),
+            DVec3::new(2.0, 0.0, 0.0),
+            grey,
+        )
+        .unwrap();
+    scene
+        .add_box(DVec3::new(0.8, 0.0, 0.8), DVec3::new(1.2, 0.4, 1.2), grey)
+        .unwrap();
+    scene
+        .add_quad(
+            DVec3::new(0.8, 1.5, 0.8),
+            DVec3::new(0.4, 0.0, 0.0),
+            DVec3::new(0.0, 0.0, 0.4),
+            Material::emitter(Spectrum::splat(5.0)),
+        )
+        .unwrap();
+    let dir = tempfile::tempdir().unwrap();
+
+    let pipeline = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let c = Control::none();
+            let tracer = Tracer::new(&scene);
+            let d = locate(&scene, &tracer, &DiscontinuityOptions::default(), &c).unwrap();
+            let g = global_pass(
+                &scene,
+                &tracer,
+                Some(&d),
+                &GlobalOptions::with_accuracy(Accuracy::Low),
+                &c,
+            )
+            .unwrap();
+            let l = local_pass(&scene, &tracer, &g, Some(&d), &LocalOptions::default(), &c).unwrap();
+            let mut samples = Vec::new();
+            for i in 0..12 {
+                for j in 0..12 {
+                    let x = DVec3::new(0.05 + 0.17 * i as f64, 0.0, 0.05 + 0.17 * j as f64);
+                    for b in [g.radiosity(floor, x), l.radiosity(floor, x)] {
+                        let b = b.unwrap_or(Spectrum::splat(-1.0));
+                        samples.extend([b[0].to_bits(), b[1].to_bits(), b[2].to_bits()]);
+                    }
+                }
+            }
+            let cam = Camera::new(
+                DVec3::new(1.0, 1.2, 3.0),
+                DVec3::new(1.0, 0.0, 1.0),
+                DVec3::Y,
+                60.0,
+                40,
+                30,
+            )
+            .unwrap();
+            let img = render(
+                &tracer,
+                &scene,
+                &cam,
+                &RenderOptions::default(),
+                |id, x| l.radiosity(id, x).unwrap_or(Spectrum::ZERO),
+                &c,
+            )
+            .unwrap();
+            let png = dir.path().join(format!("t{threads}.png"));
+            img.save(&png, &SaveOptions::default()).unwrap();
+            let counts = (
+                d.stats.segments,
+                d.per_polygon.iter().map(Vec::len).sum::<usize>(),
+                g.stats.total_nodes,
+                g.stats.total_links,
+                g.stats.leaf_nodes,
+                g.stats.refinement_iterations,
+                g.stats.solve_sweeps,
+                l.stats.elements,
+                l.stats.nodes,
+                l.stats.shading_calls,
+                l.stats.form_factors,
+                l.stats.visibility_terms,
+            );
+            (samples, counts, std::fs::read(&png).unwrap())
+        })
+    };
+    let (s1, c1, png1) = pipeline(1);
+    let (s2, c2, png2) = pipeline(2);
+    // The scene really has a shadow and a mesh, so equality means something.
+    assert!(c1.0 > 0 && c1.2 > 3 && c1.7 > 2, "{c1:?}");
+    assert_eq!(c1, c2, "statistics differ between 1 and 2 threads");
+    assert!(s1 == s2, "radiosity samples differ between 1 and 2 threads");
+    assert!(png1 == png2, "PNG bytes differ between 1 and 2 threads");
+}
+
+// ---------------------------------------------------------------------------
+// 5. Budgets from scripts.
+
+#[test]
+fn budgets_stop_with_clear_errors_from_scripts() {
+    let sb = Sandbox::new();
+    let e = sb.err(&format!(
+        "{SMALL_SCENE_RHAI}global_pass(s, #{{ accuracy: \"high\", max_nodes: 20 }});"
+    ));
+    assert_msg(&e, "needs more than 20 nodes; raise max_nodes");
+    let e = sb.err(&format!(
+        "{SMALL_SCENE_RHAI}global_pass(s, #{{ accuracy: \"high\", max_links: 30 }});"
+    ));
+    assert_msg(&e, "needs more than 30 links; raise max_links");
+
+    // max_triangles caps each polygon's mesh (a budget, not an error) and
+    // an impossible value is an error naming the valid range.
+    let out = sb
+        .run(&format!(
+            "{SMALL_SCENE_RHAI}let g = global_pass(s, #{{ accuracy: \"low\" }});
+let small = local_pass(g, #{{ max_triangles: 16, min_angle: 30 }});
+let big = local_pass(g, #{{ max_triangles: 4000, min_angle: 30 }});
+print(small.triangles(0).len()); print(big.triangles(0).len());"
+        ))
+        .unwrap();
+    let (small, big): (usize, usize) = (out[0].parse().unwrap(), out[1].parse().unwrap());
+    assert!(small <= 24 && small < big, "{small} vs {big}");
+    let e = sb.err(&format!(
+        "{SMALL_SCENE_RHAI}let g = global_pass(s, #{{ accuracy: \"low\" }}); local_pass(g, #{{ max_triangles: 0 }});"
+    ));
+    assert_msg(&e, "max_triangles");
+    assert_msg(&e, "expected an integer in 1..=");
+
+    // Images: width × height over max_image_pixels is refused before any
+    // buffer is allocated (65536² would need 48 GB).
+    let e = sb.err("camera(#{ eye: [0, 0, 1], target: [0, 0, 0], width: 65536, height: 65536 });");
+    assert_msg(&e, "65536×65536 is 4294967296 pixels, more than the sandbox limit");
+    let e = sb.err(&format!(
+        "{SMALL_SCENE_RHAI}let m = local_pass(global_pass(s, #{{ accuracy: \"low\" }}));
+m.polygon_image(0, #{{ width: 100000, height: 100000 }});"
+    ));
+    assert_msg(&e, "polygon_image: 100000×100000");
+    let tight = Limits {
+        max_image_pixels: 1000,
+        ..Limits::default()
+    };
+    let src = "camera(#{ eye: [0, 0, 1], target: [0, 0, 0], width: 40, height: 25 }); camera(#{ eye: [0, 0, 1], target: [0, 0, 0], width: 40, height: 26 });";
+    assert_msg(&sb.err_with(src, tight), "40×26 is 1040 pixels");
+}
+
+// ---------------------------------------------------------------------------
+// 6. Fuzz-like property tests (the cargo-fuzz targets in fuzz/ need a
+// separately instrumented build of every dependency; these run with the
+// normal test suite).
+
+mod fuzz_like {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// Pieces of OBJ syntax, valid and not, to build hostile files from.
+    fn obj_token() -> impl Strategy<Value = String> {
+        prop_oneof![
+            Just("v".to_string()),
+            Just("vt".to_string()),
+            Just("vn".to_string()),
+            Just("f".to_string()),
+            Just("usemtl".to_string()),
+            Just("mtllib".to_string()),
+            Just("o".to_string()),
+            Just("g".to_string()),
+            Just("\n".to_string()),
+            Just("/".to_string()),
+            Just("#".to_string()),
+            Just("nan".to_string()),
+            Just("inf".to_string()),
+            Just("1e400".to_string()),
+            Just("-9223372036854775808".to_string()),
+            (-5i64..8).prop_map(|i| i.to_string()),
+            (-3.0f64..3.0).prop_map(|x| format!("{x:.3}")),
+            "[ -~]{0,6}",
+            "\\PC{0,4}",
+        ]
+    }
+
+    fn obj_text() -> impl Strategy<Value = String> {
+        prop_oneof![
+            prop::collection::vec(obj_token(), 0..80).prop_map(|t| t.join(" ")),
+            "\\PC{0,200}",
+            prop::collection::vec(any::<u8>(), 0..200)
+                .prop_map(|b| String::from_utf8_lossy(&b).into_owned()),
+        ]
+    }
+
+    /// Pieces of Rhai, including sandbox probes; no heavy stage calls, so
+    /// a case stays fast (the operation limit only counts script work).
+    fn rhai_token() -> impl Strategy<Value = String> {
+        prop_oneof![
+            prop::sample::select(vec![
+                "let", "x", "y", "=", "+", "-", "*", "/", "%", "(", ")", "{", "}", "[", "]",
+                "#{", ",", ";", ":", ".", "loop", "while", "for", "in", "if", "else", "fn",
+                "f", "return", "throw", "try", "catch", "break", "0..", "1", "0", "-1",
+                "1e308", "\"s\"", "`t${x}`", "true", "import \"a\" as a;", "eval",
+                "scene()", "diffuse(0.5)", "vec3(1, 2, 3)", "read_text(\"../x\")",
+                "write_text(\"../y\", \"z\")", "load_obj(\"/etc/passwd\")",
+                "camera(#{ eye: [0,0,1], target: [0,0,0], width: 1000000 })",
+                ".len()", ".pad(1000000000, 0)", "Fn(\"f\")", ".call()", "print",
+                "add_quad", "[0, 0, 0]", "x.add_box([0,0,0], [1,1,1], diffuse(0.5))",
+            ])
+            .prop_map(str::to_string),
+            "\\PC{0,5}",
+        ]
+    }
+
+    fn rhai_text() -> impl Strategy<Value = String> {
+        prop_oneof![
+            4 => prop::collection::vec(rhai_token(), 0..40).prop_map(|t| t.join(" ")),
+            1 => "\\PC{0,120}",
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 2000, failure_persistence: None, ..ProptestConfig::default() })]
+
+        #[test]
+        fn obj_import_never_panics(obj in obj_text(), mtl in proptest::option::of(obj_text())) {
+            let r = std::panic::catch_unwind(|| {
+                let _ = penumbra::scene::obj::load_obj_from_str(&obj, mtl.as_deref(), "fuzz");
+            });
+            prop_assert!(r.is_ok(), "panic on OBJ {:?} / MTL {:?}", obj, mtl);
+        }
+    }
+
+    /// One shared folder and context: a fresh engine per case, as `run`
+    /// does, with tight limits.
+    fn fuzz_context() -> &'static (tempfile::TempDir, ScriptContext) {
+        static CTX: std::sync::OnceLock<(tempfile::TempDir, ScriptContext)> =
+            std::sync::OnceLock::new();
+        CTX.get_or_init(|| {
+            let d = tempfile::tempdir().unwrap();
+            std::fs::create_dir_all(d.path().join("work")).unwrap();
+            std::fs::write(d.path().join("work/a.rhai"), "import \"a\" as a;").unwrap();
+            let settings = Settings {
+                out_dir: Some(d.path().join("out")),
+                quiet: true,
+                limits: Limits {
+                    max_operations: 20_000,
+                    max_call_levels: 16,
+                    max_string_size: 10_000,
+                    max_array_size: 10_000,
+                    max_map_size: 1_000,
+                    max_image_pixels: 10_000,
+                    stack_size: 16 * 1024 * 1024,
+                    ..Limits::default()
+                },
+                output: Some(Arc::new(|_: &str| {})),
+                ..Settings::default()
+            };
+            let ctx = ScriptContext::for_dir(&d.path().join("work"), settings).unwrap();
+            (d, ctx)
+        })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 2000, failure_persistence: None, ..ProptestConfig::default() })]
+
+        #[test]
+        fn scripts_never_panic_or_escape(src in rhai_text()) {
+            let (d, ctx) = fuzz_context();
+            let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                let _ = script::run_source(ctx, "fuzz.rhai", &src, &[]);
+            }));
+            prop_assert!(r.is_ok(), "panic on script {:?}", src);
+            prop_assert!(!d.path().join("y").exists(), "escaped the sandbox: {:?}", src);
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 2000, failure_persistence: None, ..ProptestConfig::default() })]
+
+        #[test]
+        fn polygon_split_and_mesh_build_never_panic(
+            pts in prop::collection::vec((-1e3f64..1e3, -1e3f64..1e3), 0..8),
+            line in ((-2.0f64..2.0, -2.0f64..2.0), (-2.0f64..2.0, -2.0f64..2.0)),
+            segs in prop::collection::vec(((-1.5f64..1.5, -1.5f64..1.5), (-1.5f64..1.5, -1.5f64..1.5)), 0..6),
+            special in prop::sample::select(vec![0.0, f64::NAN, f64::INFINITY, 1e-300, 1e300]),
+        ) {
+            use penumbra::geom::{ConvexPolygon2, DVec2, Line2};
+            use penumbra::local::{EdgeClass, MeshConstraint, MeshOptions, build_mesh};
+            let r = std::panic::catch_unwind(|| {
+                let mut p: Vec<DVec2> = pts.iter().map(|&(x, y)| DVec2::new(x, y)).collect();
+                if let Some(first) = p.first_mut() && special != 0.0 {
+                    first.x = special;
+                }
+                let poly = ConvexPolygon2::new(p);
+                if let Some(l) = Line2::through(DVec2::new(line.0.0, line.0.1), DVec2::new(line.1.0, line.1.1)) {
+                    let _ = poly.split(&l, 1e-9);
+                    let _ = poly.clip(&l, 0.0);
+                }
+                let _ = poly.clip_segment(DVec2::new(line.0.0, line.0.1), DVec2::new(line.1.0, line.1.1), 1e-9);
+                let square = ConvexPolygon2::new(vec![
+                    DVec2::new(-1.0, -1.0), DVec2::new(1.0, -1.0),
+                    DVec2::new(1.0, 1.0), DVec2::new(-1.0, 1.0),
+                ]);
+                let cons: Vec<MeshConstraint> = segs
+                    .iter()
+                    .map(|&(a, b)| MeshConstraint { a: DVec2::new(a.0, a.1), b: DVec2::new(b.0, b.1), class: EdgeClass::D1 })
+                    .collect();
+                let opts = MeshOptions { max_triangles: 256, ..MeshOptions::default() };
+                let _ = build_mesh(&square, &cons, &[DVec2::new(line.0.0, special)], &opts);
+                let _ = build_mesh(&poly, &cons, &[], &opts);
+            });
+            prop_assert!(r.is_ok(), "panic on {:?} / {:?} / {:?} / {}", pts, line, segs, special);
+        }
+    }
+}
