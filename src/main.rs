@@ -66,7 +66,12 @@ struct Opts {
     #[arg(long, value_name = "N", global = true)]
     max_operations: Option<u64>,
     /// Deepest script function call nesting [default: 128].
-    #[arg(long, visible_alias = "max-call-depth", value_name = "N", global = true)]
+    #[arg(
+        long,
+        visible_alias = "max-call-depth",
+        value_name = "N",
+        global = true
+    )]
     max_call_levels: Option<usize>,
     /// Deepest expression nesting [default: 256].
     #[arg(long, value_name = "N", global = true)]

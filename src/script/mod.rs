@@ -192,9 +192,13 @@ impl ScriptContext {
 /// chain) becomes Rhai's termination, so the run stops with exit code 130;
 /// anything else becomes a runtime error `call: message` at the call site.
 pub fn lib_error<E: std::error::Error + 'static>(call: &str, e: E) -> Box<EvalAltResult> {
+    // A `#[error(transparent)]` wrapper (such as `GlobalError::Cancelled`)
+    // hides the `Cancelled` it holds from `source()`, so a link whose
+    // message is exactly `Cancelled`'s counts too.
+    let cancel_text = Cancelled.to_string();
     let mut cur: Option<&(dyn std::error::Error + 'static)> = Some(&e);
     while let Some(err) = cur {
-        if err.is::<Cancelled>() {
+        if err.is::<Cancelled>() || err.to_string() == cancel_text {
             return cancelled();
         }
         cur = err.source();
