@@ -1,0 +1,241 @@
+// Paper Figure 3: RMS and maximum error of the direct illumination on a
+// floor against an exact reference, vs the number of elements, for
+// discontinuity-driven and regular subdivision (global pass, piecewise
+// constant leaves), on log-log axes.
+//
+// The reference is analytic and independent of the library: a 1 × 1 m
+// emitter (E = 1) at height 1 over a 2 × 2 m floor (ρ = 0.5), and a 0.6 m
+// square occluder turned 30° about the vertical at height 0.3 (so no shadow
+// boundary is aligned with the regular subdivision's axes). Source and
+// occluder are black and the floor cannot see itself, so the floor's
+// radiosity is exactly its direct illumination B(x) = ρ·E·F_vis(x). F_vis is
+// the point-to-polygon form factor (Lambert's contour formula) of the
+// source minus that of the source ∩ the occluder projected from x onto the
+// source plane (a convex clip, Sutherland–Hodgman). The script checks the
+// contour formula against Howell's corner formula for the unoccluded source.
+//
+// Difference from the paper: the paper's scene (the pyramid) has D0
+// discontinuities where the pyramid meets the floor; a contact edge has no
+// closed-form visible region this simple, so this scene has only D1/D2
+// (penumbra) boundaries; the occluder is low (0.3 m) so the umbra boundary
+// is sharp.  Errors are divided by the floor's maximum exact radiosity (the
+// paper scaled the maximum brightness to 1) and sampled at the centres of a
+// 60 × 60 grid (the paper: vertices of a 400 × 400 grid).
+//
+// Writes out/paper/fig3/fig3.csv, fig3_rms.png, fig3_max.png and the floor
+// leaves of the finest solutions.
+// Run: target/release/penumbra run scripts/paper/fig3_convergence.rhai
+import "common" as c;
+
+// (Rhai functions cannot see script constants: these are repeated as
+// literals in exact() below.)
+const PI = 3.141592653589793;
+const N = 60;              // grid resolution
+const OCC_Y = 0.3;
+const SRC_Y = 1.0;
+const RHO = 0.5;
+
+// ---- the exact reference ----------------------------------------------
+
+/// Form factor from the point (px, 0, pz) with normal +y to the polygon
+/// `poly` (array of [x, z]) in the plane y = h.
+fn ff_polygon(px, pz, h, poly) {
+    let n = poly.len();
+    if n < 3 { return 0.0; }
+    let sum = 0.0;
+    for i in 0..n {
+        let a = poly[i];
+        let b = poly[(i + 1) % n];
+        let ax = a[0] - px; let ay = h; let az = a[1] - pz;
+        let bx = b[0] - px; let by = h; let bz = b[1] - pz;
+        // c = a × b; contribution = angle(a, b) * c_y / |c|
+        let cx = ay * bz - az * by;
+        let cy = az * bx - ax * bz;
+        let cz = ax * by - ay * bx;
+        let cl = (cx * cx + cy * cy + cz * cz).sqrt();
+        if cl < 1e-300 { continue; }
+        let la = (ax * ax + ay * ay + az * az).sqrt();
+        let lb = (bx * bx + by * by + bz * bz).sqrt();
+        let cosg = (ax * bx + ay * by + az * bz) / (la * lb);
+        if cosg > 1.0 { cosg = 1.0; }
+        if cosg < -1.0 { cosg = -1.0; }
+        sum += cosg.acos() * cy / cl;
+    }
+    (sum / (2.0 * 3.141592653589793)).abs()
+}
+
+/// Howell: a point below one corner of a parallel |a| × |b| rectangle at
+/// height c, signed by the signs of a and b.
+fn corner(a, b, c) {
+    if a == 0.0 || b == 0.0 { return 0.0; }
+    let sign = if (a < 0.0) != (b < 0.0) { -1.0 } else { 1.0 };
+    let x = a.abs() / c;
+    let y = b.abs() / c;
+    let sx = (1.0 + x * x).sqrt();
+    let sy = (1.0 + y * y).sqrt();
+    sign * (x / sx * (y / sx).atan() + y / sy * (x / sy).atan()) / (2.0 * 3.141592653589793)
+}
+
+/// Cross product sign of (b - a) × (p - a) in the xz plane.
+fn side(a, b, p) { (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]) }
+
+/// Sutherland–Hodgman: `subject` clipped by the convex `clip` (both
+/// counter-clockwise in (x, z) with positive `side`).
+fn clip_convex(subject, clip) {
+    let out = subject;
+    let m = clip.len();
+    for i in 0..m {
+        if out.len() == 0 { break; }
+        let a = clip[i];
+        let b = clip[(i + 1) % m];
+        let inp = out;
+        out = [];
+        let k = inp.len();
+        for j in 0..k {
+            let p = inp[j];
+            let q = inp[(j + 1) % k];
+            let sp = side(a, b, p);
+            let sq = side(a, b, q);
+            if sp >= 0.0 { out.push(p); }
+            if (sp >= 0.0) != (sq >= 0.0) {
+                let t = sp / (sp - sq);
+                out.push([p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])]);
+            }
+        }
+    }
+    out
+}
+
+/// Makes a polygon (array of [x, z]) positively oriented for `side`.
+fn ccw(poly) {
+    let a = 0.0;
+    let n = poly.len();
+    for i in 0..n { let p = poly[i]; let q = poly[(i + 1) % n]; a += p[0] * q[1] - q[0] * p[1]; }
+    if a < 0.0 { poly.reverse(); }
+    poly
+}
+
+// ---- the scene -------------------------------------------------------
+
+let src_xz = ccw([[0.5, 0.5], [1.5, 0.5], [1.5, 1.5], [0.5, 1.5]]);
+let occ_xz = [];
+let ang = 30.0 * PI / 180.0;
+for k in 0..4 {
+    let t = ang + k * PI / 2.0 + PI / 4.0;
+    occ_xz.push([1.0 + 0.3 * 2.0.sqrt() * t.cos(), 1.05 + 0.3 * 2.0.sqrt() * t.sin()]);
+}
+occ_xz = ccw(occ_xz);
+
+let s = scene();
+let black = material(#{ reflectance: [0.0, 0.0, 0.0] });
+let floor = s.add_quad([0.0, 0.0, 0.0], [0.0, 0.0, 2.0], [2.0, 0.0, 0.0], material(#{ reflectance: [RHO, RHO, RHO] }));
+let light = s.add_quad([0.5, SRC_Y, 0.5], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0], material(#{ emission: [1.0, 1.0, 1.0] }));
+let occ_pts = [];
+for q in occ_xz { occ_pts.push([q[0], OCC_Y, q[1]]); }
+let occ = s.add_polygon(occ_pts, black);
+if s.polygon(occ).normal[1] < 0.0 { occ_pts.reverse(); }   // (facing is irrelevant to blocking)
+
+/// Exact radiosity at floor point (x, 0, z).
+fn exact(x, z, src_xz, occ_xz) {
+    // source at y = 1.0, occluder at y = 0.3, ρ = 0.5 (SRC_Y, OCC_Y, RHO)
+    let f = ff_polygon(x, z, 1.0, src_xz);
+    let proj = [];
+    let scale = 1.0 / 0.3;
+    for v in occ_xz { proj.push([x + (v[0] - x) * scale, z + (v[1] - z) * scale]); }
+    let hidden = clip_convex(src_xz, ccw(proj));
+    0.5 * (f - ff_polygon(x, z, 1.0, hidden))
+}
+
+// Self-check of the contour formula against Howell (unoccluded source).
+for p in [[1.0, 1.0], [0.2, 1.7], [1.9, 0.1]] {
+    let x = p[0]; let z = p[1];
+    let howell = corner(1.5 - x, 1.5 - z, 1.0) - corner(0.5 - x, 1.5 - z, 1.0)
+               - corner(1.5 - x, 0.5 - z, 1.0) + corner(0.5 - x, 0.5 - z, 1.0);
+    let contour = ff_polygon(x, z, SRC_Y, src_xz);
+    if (howell - contour).abs() > 1e-9 { throw `contour formula ${contour} vs Howell ${howell} at ${p}`; }
+}
+
+let pts = [];
+let ref = [];
+let bmax = 0.0;
+for i in 0..N {
+    for j in 0..N {
+        let x = 2.0 * (i + 0.5) / N;
+        let z = 2.0 * (j + 0.5) / N;
+        let b = exact(x, z, src_xz, occ_xz);
+        pts.push([x, 0.0, z]);
+        ref.push(b);
+        if b > bmax { bmax = b; }
+    }
+}
+print(`reference: ${N}×${N} points, max B = ${bmax}, umbra min = ${ref.reduce(|a, b| if b < a { b } else { a }, 1e9)}`);
+
+// ---- the sweep ---------------------------------------------------------
+
+let tolerances = [1.0, 0.5, 0.25, 0.12, 0.06, 0.03, 0.015];
+let d = discontinuities(s, #{ sources: [light] });
+print(`discontinuity segments on the floor: ${d.segments(floor).len()} (D0 ${d.count("D0")}, D1 ${d.count("D1")}, D2 ${d.count("D2")})`);
+let rows = [];
+print("");
+print("Figure 3 (paper: log-log curves only; discontinuity-driven converges faster, regular max error stalls)");
+print("subdivision   | sweep | tolerance | min_area | floor elements | RMS error | max error | seconds");
+// Two sweeps per strategy: (1) the tolerance (adaptive refinement, min_area
+// 1e-6), (2) the level, as in fig4: tolerance 1e-4 (refine everything)
+// and min_area = 1.5 × 4 / 2^k, k = 4..10 (uniform refinement; k = 12 takes 80 s per strategy).
+let settings = [];
+for tol in tolerances { settings.push(#{ sweep: "tolerance", tolerance: tol, min_area: 1e-6 }); }
+for k in [4, 6, 8, 10] { settings.push(#{ sweep: "level", tolerance: 1e-4, min_area: 1.5 * 4.0 / (2.0 ** k), level: k }); }
+let series = #{};
+for sub in ["discontinuity", "regular"] {
+    for sw in ["tolerance", "level"] { series[`${sub}_${sw}`] = #{ n: [], rms: [], max: [] }; }
+    for st in settings {
+        let tol = st.tolerance;
+        let opts = #{ subdivision: sub, tolerance: tol, min_area: st.min_area };
+        if sub == "discontinuity" { opts.discontinuities = d; } else { opts.discontinuities = "none"; }
+        let g = global_pass(s, opts);
+        let n = g.leaves(floor).len();
+        let se = 0.0;
+        let mx = 0.0;
+        for k in 0..pts.len() {
+            let e = (g.radiosity(floor, pts[k])[0] - ref[k]).abs() / bmax;
+            se += e * e;
+            if e > mx { mx = e; }
+        }
+        let rms = (se / pts.len()).sqrt();
+        print(`${sub}${if sub == "regular" { "      " } else { "" }} | ${st.sweep} | ${tol} | ${c::fmt(st.min_area, 6)} | ${n} | ${c::fmt(rms, 5)} | ${c::fmt(mx, 4)} | ${c::fmt(g.stats().seconds.total, 3)}`);
+        rows.push([sub, st.sweep, tol, st.min_area, n, rms, mx, g.stats().seconds.total]);
+        let key = `${sub}_${st.sweep}`;
+        series[key].n.push(n);
+        series[key].rms.push(rms);
+        series[key].max.push(mx);
+        if st.sweep == "tolerance" && tol == tolerances[tolerances.len() - 1] {
+            let top = camera(#{ eye: [1.0, 0.25, 1.0], target: [1.0, 0.0, 1.0], up: [0.0, 0.0, -1.0],
+                                fov: 151.9, width: 256, height: 256 });
+            g.render(top, #{ samples: 2, overlay: "leaves" }).save(out_path(`paper/fig3/leaves_${sub}.png`));
+        }
+    }
+}
+write_csv(out_path("paper/fig3/fig3.csv"), ["subdivision", "sweep", "tolerance", "min_area", "floor_elements", "rms_error", "max_error", "seconds"], rows);
+
+// Log-log slopes (least squares over the sweep).
+fn slope(xs, ys) {
+    let n = xs.len();
+    let sx = 0.0; let sy = 0.0; let sxx = 0.0; let sxy = 0.0;
+    for i in 0..n { let x = xs[i].to_float().ln(); let y = ys[i].ln(); sx += x; sy += y; sxx += x * x; sxy += x * y; }
+    (n * sxy - sx * sy) / (n * sxx - sx * sx)
+}
+for key in series.keys() {
+    let v = series[key];
+    print(`${key}: log-log slope RMS ${c::fmt(slope(v.n, v.rms), 2)}, max ${c::fmt(slope(v.n, v.max), 2)}`);
+}
+
+// plot() takes one x array for all series, and the strategies reach
+// different element counts: one plot per strategy, sweep and metric.
+for key in series.keys() {
+    let v = series[key];
+    let p = plot(#{ x: v.n, y: [v.rms, v.max], labels: ["RMS error", "max error"],
+                    log_x: true, log_y: true, title: `Fig. 3: ${key}`,
+                    x_label: "floor elements", y_label: "error / max B" });
+    p.save(out_path(`paper/fig3/fig3_${key}.png`));
+}
+print(`wrote ${out_path("paper/fig3/")}`);
