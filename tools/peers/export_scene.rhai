@@ -6,11 +6,13 @@
 //
 // SCENE: "simple" (one emitter over a floor), "cornell", "gallery".
 // SIZE: image width = height in pixels (256). SAMPLES: penumbra samples/pixel (4).
+// ACCURACY: the global pass accuracy, "low"/"medium"/"high" (default "medium").
 import "scenes" as scenes;
 
 let which = if ARGS.len() > 0 { ARGS[0] } else { "cornell" };
 let size = if ARGS.len() > 1 { parse_int(ARGS[1]) } else { 256 };
 let spp = if ARGS.len() > 2 { parse_int(ARGS[2]) } else { 4 };
+let accuracy = if ARGS.len() > 3 { ARGS[3] } else { "medium" };
 
 let t0 = timestamp();
 let s = ();
@@ -54,7 +56,7 @@ let t = timestamp();
 let d = discontinuities(s, #{ sources: "emitters" });
 let t_disc = t.elapsed;
 t = timestamp();
-let g = global_pass(s, #{ accuracy: "medium", discontinuities: d });
+let g = global_pass(s, #{ accuracy: accuracy, discontinuities: d });
 let t_global = t.elapsed;
 t = timestamp();
 let m = local_pass(g, #{ method: "D" });
@@ -76,7 +78,7 @@ let timing = #{ build: t_build, discontinuities: t_disc, global_pass: t_global,
                 local_pass: t_local, render: t_render, render_view2: t_render2,
                 solve_total: t_disc + t_global + t_local,
                 total: t_disc + t_global + t_local + t_render };
-let out = #{ scene: which, polygons: polys, camera: cam, camera2: cam2, samples: spp,
+let out = #{ scene: which, accuracy: accuracy, polygons: polys, camera: cam, camera2: cam2, samples: spp,
              timing: timing, disc_segments: d.count(),
              global_stats: g.stats(), local_stats: m.stats() };
 write_text(out_path("scene.json"), out.to_json());
