@@ -14,7 +14,13 @@ import "common" as c;
 let method = if ARGS.len() > 0 { ARGS[0] } else { "B" };
 let dir = "paper/fig8/";
 let s = scenes::exhibit_room();
-let floor = 0;
+// The floor: the upward-facing polygon at y = 0 (the library room lists
+// the x walls first; the floor is id 2).
+let floor = -1;
+for i in 0..s.polygon_count() {
+    let p = s.polygon(i);
+    if p.normal[1] > 0.99 && p.centroid[1].abs() < 1e-9 && p.area > 30.0 { floor = i; }
+}
 let d = discontinuities(s, #{ sources: "emitters" });
 let g = global_pass(s, #{ accuracy: "medium", discontinuities: d });
 
