@@ -22,7 +22,8 @@
 // paper scaled the maximum brightness to 1) and sampled at the centres of a
 // 60 × 60 grid (the paper: vertices of a 400 × 400 grid).
 //
-// Writes out/paper/fig3/fig3.csv, fig3_rms.png, fig3_max.png and the floor
+// Writes out/paper/fig3/ (fig3_wall/ for "wall"): fig3.csv, a log-log plot per
+// strategy and sweep (fig3_<strategy>_<sweep>.png) and the floor
 // leaves of the finest solutions.
 // Run: target/release/penumbra run scripts/paper/fig3_convergence.rhai
 import "common" as c;
@@ -117,31 +118,57 @@ fn ccw(poly) {
 
 // ---- the scene -------------------------------------------------------
 
-let src_xz = ccw([[0.5, 0.5], [1.5, 0.5], [1.5, 1.5], [0.5, 1.5]]);
-let occ_xz = [];
-let ang = 30.0 * PI / 180.0;
-for k in 0..4 {
-    let t = ang + k * PI / 2.0 + PI / 4.0;
-    occ_xz.push([1.0 + 0.3 * 2.0.sqrt() * t.cos(), 1.05 + 0.3 * 2.0.sqrt() * t.sin()]);
-}
-occ_xz = ccw(occ_xz);
+// ARGS[0]: "floating" (default) or "wall": a 0.8 m long, 0.4 m high black
+// wall standing on the floor, turned 30°, whose foot is a D0 discontinuity
+// (the case the paper blames for regular subdivision's stalled max error).
+let variant = if ARGS.len() > 0 { ARGS[0] } else { "floating" };
+if !["floating", "wall"].contains(variant) { throw `fig3: ARGS[0] must be "floating" or "wall", got ${variant}`; }
+let dir = if variant == "wall" { "paper/fig3_wall/" } else { "paper/fig3/" };
 
+let src_xz = ccw([[0.5, 0.5], [1.5, 0.5], [1.5, 1.5], [0.5, 1.5]]);
+let ang = 30.0 * PI / 180.0;
 let s = scene();
 let black = material(#{ reflectance: [0.0, 0.0, 0.0] });
 let floor = s.add_quad([0.0, 0.0, 0.0], [0.0, 0.0, 2.0], [2.0, 0.0, 0.0], material(#{ reflectance: [RHO, RHO, RHO] }));
 let light = s.add_quad([0.5, SRC_Y, 0.5], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0], material(#{ emission: [1.0, 1.0, 1.0] }));
-let occ_pts = [];
-for q in occ_xz { occ_pts.push([q[0], OCC_Y, q[1]]); }
-let occ = s.add_polygon(occ_pts, black);
-if s.polygon(occ).normal[1] < 0.0 { occ_pts.reverse(); }   // (facing is irrelevant to blocking)
+// occ: #{ kind, pts (xz), h }
+let occ = #{ kind: variant, pts: [], h: 0.0 };
+if variant == "floating" {
+    for k in 0..4 {
+        let t = ang + k * PI / 2.0 + PI / 4.0;
+        occ.pts.push([1.0 + 0.3 * 2.0.sqrt() * t.cos(), 1.05 + 0.3 * 2.0.sqrt() * t.sin()]);
+    }
+    occ.pts = ccw(occ.pts);
+    occ.h = OCC_Y;
+    let pts = [];
+    for q in occ.pts { pts.push([q[0], OCC_Y, q[1]]); }
+    s.add_polygon(pts, black);       // facing is irrelevant to blocking
+} else {
+    let c = [1.0, 1.1];
+    let u = [0.4 * ang.cos(), 0.4 * ang.sin()];
+    occ.pts = [[c[0] - u[0], c[1] - u[1]], [c[0] + u[0], c[1] + u[1]]];
+    occ.h = 0.4;
+    let a = occ.pts[0]; let b = occ.pts[1];
+    s.add_polygon([[a[0], 0.0, a[1]], [b[0], 0.0, b[1]], [b[0], 0.4, b[1]], [a[0], 0.4, a[1]]], black);
+}
 
-/// Exact radiosity at floor point (x, 0, z).
-fn exact(x, z, src_xz, occ_xz) {
-    // source at y = 1.0, occluder at y = 0.3, ρ = 0.5 (SRC_Y, OCC_Y, RHO)
+/// Exact radiosity at floor point (x, 0, z): source at y = 1.0, ρ = 0.5
+/// (SRC_Y, RHO). The occluder's shadow on the source plane seen from the
+/// point: the projected square; for the wall, the region between the rays
+/// from the point through the wall's two feet, beyond its top edge
+/// (truncated 1e3 m out, far past the source).
+fn exact(x, z, src_xz, occ) {
     let f = ff_polygon(x, z, 1.0, src_xz);
     let proj = [];
-    let scale = 1.0 / 0.3;
-    for v in occ_xz { proj.push([x + (v[0] - x) * scale, z + (v[1] - z) * scale]); }
+    let scale = 1.0 / occ.h;
+    if occ.kind == "floating" {
+        for v in occ.pts { proj.push([x + (v[0] - x) * scale, z + (v[1] - z) * scale]); }
+    } else {
+        let a = occ.pts[0]; let b = occ.pts[1];
+        let far = scale + 1e3;
+        proj = [[x + (a[0] - x) * scale, z + (a[1] - z) * scale], [x + (b[0] - x) * scale, z + (b[1] - z) * scale],
+                [x + (b[0] - x) * far, z + (b[1] - z) * far], [x + (a[0] - x) * far, z + (a[1] - z) * far]];
+    }
     let hidden = clip_convex(src_xz, ccw(proj));
     0.5 * (f - ff_polygon(x, z, 1.0, hidden))
 }
@@ -162,13 +189,13 @@ for i in 0..N {
     for j in 0..N {
         let x = 2.0 * (i + 0.5) / N;
         let z = 2.0 * (j + 0.5) / N;
-        let b = exact(x, z, src_xz, occ_xz);
+        let b = exact(x, z, src_xz, occ);
         pts.push([x, 0.0, z]);
         ref.push(b);
         if b > bmax { bmax = b; }
     }
 }
-print(`reference: ${N}×${N} points, max B = ${bmax}, umbra min = ${ref.reduce(|a, b| if b < a { b } else { a }, 1e9)}`);
+print(`scene: ${variant}; reference: ${N}×${N} points, max B = ${bmax}, umbra min = ${ref.reduce(|a, b| if b < a { b } else { a }, 1e9)}`);
 
 // ---- the sweep ---------------------------------------------------------
 
@@ -211,11 +238,11 @@ for sub in ["discontinuity", "regular"] {
         if st.sweep == "tolerance" && tol == tolerances[tolerances.len() - 1] {
             let top = camera(#{ eye: [1.0, 0.25, 1.0], target: [1.0, 0.0, 1.0], up: [0.0, 0.0, -1.0],
                                 fov: 151.9, width: 256, height: 256 });
-            g.render(top, #{ samples: 2, overlay: "leaves" }).save(out_path(`paper/fig3/leaves_${sub}.png`));
+            g.render(top, #{ samples: 2, overlay: "leaves" }).save(out_path(`${dir}leaves_${sub}.png`));
         }
     }
 }
-write_csv(out_path("paper/fig3/fig3.csv"), ["subdivision", "sweep", "tolerance", "min_area", "floor_elements", "rms_error", "max_error", "seconds"], rows);
+write_csv(out_path(dir + "fig3.csv"), ["subdivision", "sweep", "tolerance", "min_area", "floor_elements", "rms_error", "max_error", "seconds"], rows);
 
 // Log-log slopes (least squares over the sweep).
 fn slope(xs, ys) {
@@ -234,8 +261,8 @@ for key in series.keys() {
 for key in series.keys() {
     let v = series[key];
     let p = plot(#{ x: v.n, y: [v.rms, v.max], labels: ["RMS error", "max error"],
-                    log_x: true, log_y: true, title: `Fig. 3: ${key}`,
+                    log_x: true, log_y: true, title: `Fig. 3 (${variant}): ${key}`,
                     x_label: "floor elements", y_label: "error / max B" });
-    p.save(out_path(`paper/fig3/fig3_${key}.png`));
+    p.save(out_path(`${dir}fig3_${key}.png`));
 }
-print(`wrote ${out_path("paper/fig3/")}`);
+print(`wrote ${out_path(dir)}`);
