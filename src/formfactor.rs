@@ -155,10 +155,10 @@ pub struct FormFactorEstimate {
 }
 
 /// Absolute tolerance on the area-averaged form factor, plus a relative part.
-/// 1e-3 relative gives 5e-5 on Howell's parallel squares; 1e-5 cost 6× the
+/// 2e-4 relative keeps the furnace row sums within 1e-3; 1e-5 cost 6× the
 /// time of a whole global pass for no visible change in the furnace.
 const FF_ABS_TOL: f64 = 1e-5;
-const FF_REL_TOL: f64 = 1e-3;
+const FF_REL_TOL: f64 = 2e-4;
 /// Deepest midpoint subdivision of a fan triangle (4^depth pieces at most,
 /// only next to shared edges and corners). Along a shared edge the number
 /// of triangles doubles per level; depth 6 keeps Howell's shared-edge case
@@ -185,6 +185,42 @@ pub fn node_to_node(
     source: &[DVec3],
     source_normal: DVec3,
 ) -> FormFactorEstimate {
+    estimate(receiver, receiver_normal, source, source_normal, None)
+}
+
+/// Both directions of a pair at once: F_rs by [`node_to_node`], F_sr by
+/// reciprocity (A_r F_rs = A_s F_sr, exact for the averages) with its own
+/// sampled bounds. Halves the quadrature of initial linking.
+pub fn node_to_node_pair(
+    receiver: &[DVec3],
+    receiver_normal: DVec3,
+    source: &[DVec3],
+    source_normal: DVec3,
+) -> (FormFactorEstimate, FormFactorEstimate) {
+    let rs = node_to_node(receiver, receiver_normal, source, source_normal);
+    let (ar, as_) = (
+        polygon_area(receiver, receiver_normal),
+        polygon_area(source, source_normal),
+    );
+    let f_sr = if as_ > 0.0 { rs.f * ar / as_ } else { 0.0 };
+    let sr = estimate(source, source_normal, receiver, receiver_normal, Some(f_sr));
+    (rs, sr)
+}
+
+fn polygon_area(points: &[DVec3], normal: DVec3) -> f64 {
+    (1..points.len().saturating_sub(1))
+        .map(|i| tri_area(&[points[0], points[i], points[i + 1]], normal))
+        .sum()
+}
+
+/// [`node_to_node`], or only its sampled bounds around a `known_average`.
+fn estimate(
+    receiver: &[DVec3],
+    receiver_normal: DVec3,
+    source: &[DVec3],
+    source_normal: DVec3,
+    known_average: Option<f64>,
+) -> FormFactorEstimate {
     let k = receiver.len();
     if k < 3 || source.len() < 3 {
         return FormFactorEstimate {
@@ -206,6 +242,14 @@ pub fn node_to_node(
             lo = lo.min(v);
             hi = hi.max(v);
         }
+    }
+    if let Some(f) = known_average {
+        return FormFactorEstimate {
+            f,
+            f_center: fc,
+            f_min: lo.min(f),
+            f_max: hi.max(f),
+        };
     }
     let full_area: f64 = (1..k - 1)
         .map(|i| {
@@ -320,6 +364,12 @@ const SEPARATION: f64 = 2.0;
 /// True when every point of `source` is at least [`SEPARATION`] radii of
 /// `receiver` (about its centroid `c`) away from `c`.
 pub fn well_separated(receiver: &[DVec3], c: DVec3, source: &[DVec3]) -> bool {
+    separated_by(receiver, c, source, SEPARATION)
+}
+
+/// True when every point of `source` is at least `factor` radii of
+/// `receiver` (about its centroid `c`) away from `c`.
+pub fn separated_by(receiver: &[DVec3], c: DVec3, source: &[DVec3], factor: f64) -> bool {
     let r = receiver
         .iter()
         .map(|&p| (p - c).length_squared())
@@ -331,7 +381,7 @@ pub fn well_separated(receiver: &[DVec3], c: DVec3, source: &[DVec3]) -> bool {
         .map(|&p| (p - cs).length_squared())
         .fold(0.0, f64::max)
         .sqrt();
-    (c - cs).length() - rs >= SEPARATION * r
+    (c - cs).length() - rs >= factor * r
 }
 
 /// Mean of `f` over a planar convex polygon (world vertices, ccw about
@@ -502,12 +552,11 @@ pub fn node_visibility(
     let ignore = [receiver.polygon, source.polygon];
     let size = tracer.scene_size();
     let eps = 1e-9 * size;
-    let candidates = tracer.shaft_candidates(receiver.outline, source.outline, &ignore);
-    let blocking = candidates.iter().any(|&c| {
-        let Some(poly) = scene.polygons.get(c) else {
-            return true;
-        };
-        !separated(poly, receiver, source, eps)
+    let blocking = tracer.shaft_any(receiver.outline, source.outline, &ignore, |c| {
+        scene
+            .polygons
+            .get(c)
+            .is_none_or(|poly| !separated(poly, receiver, source, eps))
     });
     if !blocking {
         return VisibilityEstimate::FULL;
@@ -516,7 +565,12 @@ pub fn node_visibility(
     let mut rng = SplitMix64::new(seed);
     let side = (n as f64).sqrt().ceil().max(1.0) as u32;
     let strata = side * side;
+    // V is the kernel-weighted fraction of unblocked ray pairs (a ratio
+    // estimator of ∫∫K·V / ∫∫K with K = cos θ_r cos θ_s / r²): the plain
+    // fraction weights far, grazing pairs like near, facing ones, which on
+    // the Cornell box's ceiling biased V low by several per cent.
     let mut open = 0u32;
+    let (mut w_open, mut w_all) = (0.0f64, 0.0f64);
     for k in 0..n {
         // Receiver stratum k, source stratum a coprime stride away, so pairs
         // decorrelate without another random permutation.
@@ -524,8 +578,17 @@ pub fn node_visibility(
         let ss = (k.wrapping_mul(7).wrapping_add(3)) % strata;
         let pr = stratum_point(receiver.outline, sr, side, &mut rng);
         let ps = stratum_point(source.outline, ss, side, &mut rng);
+        let d = ps - pr;
+        let r2 = d.length_squared();
+        let w = if r2 > 0.0 {
+            (d.dot(receiver.normal).max(0.0) * (-d).dot(source.normal).max(0.0)) / (r2 * r2)
+        } else {
+            0.0
+        };
+        w_all += w;
         if !tracer.occluded(pr, ps, &ignore) {
             open += 1;
+            w_open += w;
         }
     }
     if open == 0 {
@@ -539,7 +602,11 @@ pub fn node_visibility(
     } else {
         VisibilityEstimate {
             class: Visibility::Partial,
-            v: open as f64 / n as f64,
+            v: if w_all > 0.0 {
+                w_open / w_all
+            } else {
+                open as f64 / n as f64
+            },
             v_min: 0.0,
             v_max: 1.0,
             rays: n,

@@ -8,7 +8,7 @@
 //! are dropped.
 
 use crate::control::Control;
-use crate::formfactor::{Visibility, node_to_node};
+use crate::formfactor::{Visibility, node_to_node_pair};
 use crate::geom::DVec3;
 use crate::global::{GlobalError, Link, LinkEnd, NodeRef, estimate_visibility};
 use crate::scene::{PolygonId, Scene};
@@ -137,8 +137,11 @@ pub fn initial_links(
                 {
                     continue;
                 }
-                let f_rs = node_to_node(&pr.vertices, pr.frame.n, &ps.vertices, ps.frame.n);
-                let f_sr = node_to_node(&ps.vertices, ps.frame.n, &pr.vertices, pr.frame.n);
+                if (s - r) % 64 == 0 {
+                    control.check()?;
+                }
+                let (f_rs, f_sr) =
+                    node_to_node_pair(&pr.vertices, pr.frame.n, &ps.vertices, ps.frame.n);
                 if f_rs.f_max <= 0.0 && f_sr.f_max <= 0.0 {
                     continue;
                 }

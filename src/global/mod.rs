@@ -141,14 +141,22 @@ pub struct GlobalOptions {
     pub linking: LinkingOptions,
     /// Rays per visibility estimate of refined links.
     pub visibility_rays: u32,
+    /// Rays per visibility estimate of the partially visible links that
+    /// carry significant light once refinement is done (0: keep the
+    /// refinement's estimates). 16 rays leave ±10 % noise on V; on the
+    /// Cornell box at medium that was a 12 % error in the floor's average.
+    pub final_visibility_rays: u32,
     /// Most nodes in all trees together.
     pub max_nodes: usize,
     /// Most links in all trees together.
     pub max_links: usize,
     /// Most refine/solve iterations.
     pub max_iterations: usize,
-    /// A solve stops when the largest leaf change is below this fraction of
-    /// ε.
+    /// A solve stops when its estimated remaining error (the last sweep's
+    /// largest leaf change extrapolated over the geometric tail of the
+    /// Jacobi iteration) is below this fraction of the tolerance scale
+    /// ([`ToleranceScale`]). Independent of `tolerance`: a coarse mesh
+    /// still gets a converged solve.
     pub solve_fraction: f64,
     /// Most gather sweeps per solve.
     pub max_sweeps: usize,
@@ -163,10 +171,11 @@ impl Default for GlobalOptions {
             subdivision: Subdivision::Discontinuity,
             linking: LinkingOptions::default(),
             visibility_rays: 16,
+            final_visibility_rays: 256,
             max_nodes: 2_000_000,
             max_links: 8_000_000,
             max_iterations: 30,
-            solve_fraction: 0.01,
+            solve_fraction: 1e-4,
             max_sweeps: 500,
         }
     }
@@ -413,7 +422,7 @@ pub fn global_pass_with_links(
         &mut hierarchy,
         &reflectance,
         &emission,
-        tolerance * bootstrap.value(),
+        options.solve_fraction * bootstrap.value(),
         min_area,
         options,
         control,
@@ -423,6 +432,7 @@ pub fn global_pass_with_links(
     stats.final_change = change;
     let scale = ToleranceScale::of(&hierarchy, &emission).unwrap_or(bootstrap);
     let epsilon = tolerance * scale.value();
+    let solve_threshold = options.solve_fraction * scale.value();
     for _ in 0..options.max_iterations {
         control.check()?;
         let t0 = Instant::now();
@@ -447,7 +457,7 @@ pub fn global_pass_with_links(
             &mut hierarchy,
             &reflectance,
             &emission,
-            epsilon,
+            solve_threshold,
             min_area,
             options,
             control,
@@ -457,7 +467,33 @@ pub fn global_pass_with_links(
         stats.final_change = change;
         control.progress("global pass", stats.refinement_iterations as u64, None);
     }
-    stats.converged = stats.final_change <= options.solve_fraction * epsilon;
+    let t2 = Instant::now();
+    stats.visibility_resampled = resample_visibility(
+        scene,
+        tracer,
+        &mut hierarchy,
+        &reflectance,
+        0.05 * epsilon,
+        options.final_visibility_rays,
+        control,
+    )?;
+    stats.seconds_refine += t2.elapsed().as_secs_f64();
+    if stats.visibility_resampled > 0 {
+        let t1 = Instant::now();
+        let (sweeps, change) = solve_all(
+            &mut hierarchy,
+            &reflectance,
+            &emission,
+            solve_threshold,
+            min_area,
+            options,
+            control,
+        )?;
+        stats.seconds_solve += t1.elapsed().as_secs_f64();
+        stats.solve_sweeps += sweeps;
+        stats.final_change = change;
+    }
+    stats.converged = stats.final_change <= solve_threshold;
 
     let mut leaf_depth = 0u64;
     for t in &hierarchy.trees {
@@ -493,6 +529,85 @@ pub fn global_pass_with_links(
         subdivision: mode,
         stats,
     })
+}
+
+/// Re-estimates, with `rays` rays, the visibility of every partially
+/// visible link that can deliver at least `significant` radiosity
+/// (ρ B_max F_max); returns how many. Refinement needs only a coarse V to
+/// classify; the gather needs an accurate one.
+fn resample_visibility(
+    scene: &Scene,
+    tracer: &Tracer,
+    hierarchy: &mut Hierarchy,
+    reflectance: &[Spectrum],
+    significant: f64,
+    rays: u32,
+    control: &Control,
+) -> Result<usize, GlobalError> {
+    if rays == 0 {
+        return Ok(0);
+    }
+    let outlines: Vec<Vec<Vec<crate::geom::DVec3>>> = hierarchy
+        .trees
+        .par_iter()
+        .map(|t| {
+            (0..t.nodes.len())
+                .map(|i| t.world_outline(i as NodeIndex))
+                .collect()
+        })
+        .collect();
+    let b_max: Vec<Vec<Spectrum>> = hierarchy
+        .trees
+        .iter()
+        .map(|t| t.nodes.iter().map(|n| n.b_max).collect())
+        .collect();
+    let normals: Vec<crate::geom::DVec3> = hierarchy.trees.iter().map(|t| t.frame.n).collect();
+    let counts = hierarchy
+        .trees
+        .par_iter_mut()
+        .enumerate()
+        .map(|(p, tree)| -> Result<usize, GlobalError> {
+            control.check()?;
+            let rho = reflectance[p];
+            let mut count = 0;
+            for (i, node) in tree.nodes.iter_mut().enumerate() {
+                for link in &mut node.links {
+                    if link.visibility != crate::formfactor::Visibility::Partial {
+                        continue;
+                    }
+                    let b = b_max[link.source.polygon][link.source.node as usize];
+                    if (rho * b).max_channel() * link.f_max < significant {
+                        continue;
+                    }
+                    let v = estimate_visibility(
+                        scene,
+                        tracer,
+                        LinkEnd {
+                            node: link.receiver,
+                            outline: &outlines[p][i],
+                            normal: normals[p],
+                        },
+                        LinkEnd {
+                            node: link.source,
+                            outline: &outlines[link.source.polygon][link.source.node as usize],
+                            normal: normals[link.source.polygon],
+                        },
+                        rays,
+                    );
+                    if v.class == crate::formfactor::Visibility::Partial {
+                        link.v = v.v;
+                    } else {
+                        // All rays blocked: the first estimate saw a gap, so
+                        // keep the link but with the finer estimate's V.
+                        link.v = v.v.min(link.v);
+                    }
+                    count += 1;
+                }
+            }
+            Ok(count)
+        })
+        .collect::<Result<Vec<usize>, GlobalError>>()?;
+    Ok(counts.into_iter().sum())
 }
 
 /// Refinement passes until nothing changes; true when any link changed.
@@ -579,18 +694,22 @@ fn refine_all(
     Ok(any)
 }
 
-/// Gather/push–pull sweeps until the largest leaf change is below
-/// `solve_fraction × ε`; returns (sweeps, last change).
+/// Gather/push–pull sweeps until the estimated remaining error is below
+/// `threshold`; returns (sweeps, that estimate).
+///
+/// Jacobi converges geometrically: with r the ratio of successive largest
+/// changes, the error left after a change d is about d·r/(1 − r). Stopping
+/// on d alone left 20 % of the Cornell box's interreflection unconverged
+/// (r ≈ 0.7 there; measured against Mitsuba 3).
 fn solve_all(
     hierarchy: &mut Hierarchy,
     reflectance: &[Spectrum],
     emission: &[Spectrum],
-    epsilon: f64,
+    threshold: f64,
     min_area: f64,
     options: &GlobalOptions,
     control: &Control,
 ) -> Result<(usize, f64), GlobalError> {
-    let threshold = options.solve_fraction * epsilon;
     let snapshot = refine::Snapshot::take(&hierarchy.trees, min_area);
     let rows: Vec<Vec<solve::LeafRow>> = hierarchy
         .trees
@@ -600,6 +719,8 @@ fn solve_all(
         .collect();
     drop(snapshot);
     let mut change = f64::INFINITY;
+    let mut remaining = f64::INFINITY;
+    let mut last = f64::INFINITY;
     let mut sweeps = 0;
     while sweeps < options.max_sweeps {
         control.check()?;
@@ -618,9 +739,16 @@ fn solve_all(
             .into_iter()
             .fold(0.0, f64::max);
         sweeps += 1;
-        if change <= threshold {
+        remaining = if sweeps == 1 || !last.is_finite() || change >= last {
+            if change == 0.0 { 0.0 } else { f64::INFINITY }
+        } else {
+            let r = change / last;
+            change * r / (1.0 - r)
+        };
+        last = change;
+        if remaining.max(change) <= threshold {
             break;
         }
     }
-    Ok((sweeps, change))
+    Ok((sweeps, remaining.min(f64::MAX).max(change)))
 }

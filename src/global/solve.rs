@@ -23,7 +23,19 @@
 use super::link::{Link, NodeIndex, NodeRef};
 use super::node::Tree;
 use super::refine::Snapshot;
-use crate::formfactor::{centroid3, point_polygon, polygon_mean, well_separated};
+use crate::formfactor::{centroid3, node_to_node, point_polygon, polygon_mean, separated_by};
+use crate::geom::DVec3;
+
+/// Whether a vertex of `points` lies on (or behind) the plane through
+/// `origin` with normal `normal`, relative to the polygon's extent.
+fn touches_plane(points: &[DVec3], origin: DVec3, normal: DVec3) -> bool {
+    let extent = points
+        .iter()
+        .map(|&p| (p - points[0]).length())
+        .fold(0.0, f64::max);
+    let eps = 1e-9 * extent.max(f64::MIN_POSITIVE);
+    points.iter().any(|&p| (p - origin).dot(normal) <= eps)
+}
 use crate::scene::Spectrum;
 
 /// One leaf's gather: B_leaf = E + ρ Σ coefficient · B_source.
@@ -62,10 +74,15 @@ pub(crate) fn leaf_rows(tree: &Tree, rho: Spectrum, snapshot: &Snapshot) -> Vec<
                 }
                 let src = snapshot.view(link.source);
                 let sn = snapshot.normals[link.source.polygon];
-                // Far sources: the centroid rule (error ~ (radius/gap)² of
-                // a smooth factor, see `well_separated`); near ones: degree 2.
-                let f = if well_separated(&outline, centre, &src.outline) {
+                // Far sources: the centroid rule (degree 1, error ~
+                // (radius/gap)²: 25 radii keep it near 1e-4); nearer ones
+                // the degree-2 rule.
+                let f = if separated_by(&outline, centre, &src.outline, 25.0) {
                     point_polygon(centre, normal, &src.outline, sn)
+                } else if touches_plane(&outline, src.outline[0], sn) {
+                    // Next to a shared edge or contact the factor is not
+                    // smooth over the leaf: the graded adaptive rule.
+                    node_to_node(&outline, normal, &src.outline, sn).f
                 } else {
                     polygon_mean(&outline, normal, |x| {
                         point_polygon(x, normal, &src.outline, sn)

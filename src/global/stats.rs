@@ -24,7 +24,11 @@ pub struct GlobalStats {
     pub refinement_iterations: usize,
     /// Gather/push–pull sweeps run in total.
     pub solve_sweeps: usize,
-    /// Largest leaf change of the last sweep (largest channel).
+    /// Partially visible links carrying significant light whose visibility
+    /// was re-estimated with more rays after refinement.
+    pub visibility_resampled: usize,
+    /// Estimated remaining error of the last solve (largest leaf change
+    /// extrapolated over the Jacobi tail, largest channel).
     pub final_change: f64,
     /// True when the last refinement changed nothing and the last solve met
     /// its threshold (false when the iteration limit stopped it).
@@ -60,6 +64,7 @@ impl GlobalStats {
             ("average_depth", self.average_depth),
             ("refinement_iterations", self.refinement_iterations as f64),
             ("solve_sweeps", self.solve_sweeps as f64),
+            ("visibility_resampled", self.visibility_resampled as f64),
             ("final_change", self.final_change),
             ("converged", if self.converged { 1.0 } else { 0.0 }),
             ("seconds_linking", self.seconds_linking),

@@ -284,6 +284,44 @@ impl Tracer {
         out
     }
 
+    /// Whether any shaft candidate (as [`Tracer::shaft_candidates`] would
+    /// list it) satisfies `pred`; stops at the first that does. The answer
+    /// does not depend on the traversal order.
+    pub fn shaft_any(
+        &self,
+        a: &[DVec3],
+        b: &[DVec3],
+        ignore: &[PolygonId],
+        pred: impl Fn(PolygonId) -> bool,
+    ) -> bool {
+        let Some(bvh) = self.bvh.as_ref() else {
+            return false;
+        };
+        let eps = REL_EPS * self.size;
+        let shaft = Shaft::new(a, b, eps);
+        let bx = shaft.bounds;
+        let mut found = false;
+        bvh.boxes(
+            |min, max| Aabb { min, max }.overlaps(&bx, eps) && shaft.box_may_meet(min, max),
+            |k| {
+                let id = self.set.prims[k].id;
+                if id != DUMMY {
+                    let id = id as usize;
+                    if !ignore.contains(&id)
+                        && self.bounds[id].overlaps(&bx, eps)
+                        && shaft.polygon_may_meet(self.vertices(id))
+                        && pred(id)
+                    {
+                        found = true;
+                        return false;
+                    }
+                }
+                true
+            },
+        );
+        found
+    }
+
     /// Polygons whose bounding boxes overlap `bounds` (relative tolerance),
     /// sorted by id.
     pub fn query_aabb(&self, bounds: &Aabb) -> Vec<PolygonId> {

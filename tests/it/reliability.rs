@@ -601,7 +601,9 @@ fn check_global_pass_cancels(scene: &penumbra::scene::Scene, delay: Duration) {
     let control = Control::none().with_progress(Arc::new(move |st: &str, _, _| {
         *seen.lock().unwrap() = st.to_string();
     }));
-    let opts = GlobalOptions::with_accuracy(Accuracy::High);
+    // Finer than the "high" preset so the pass outlasts the delay.
+    let mut opts = GlobalOptions::with_accuracy(Accuracy::High);
+    opts.tolerance = Some(0.02);
     let flagged = cancel_after(&control, delay);
     let started = Instant::now();
     let r = global_pass(scene, &tracer, None, &opts, &control);
@@ -631,12 +633,9 @@ fn cancelling_a_global_pass_on_the_exhibit_room_returns_within_a_second() {
     check_global_pass_cancels(&scene, Duration::from_millis(400));
 }
 
-/// Fails today: initial linking checks the flag once per receiver, and on
-/// the gallery (1,741 polygons) one receiver's task runs for seconds
-/// (measured 8–13 s after the flag). Fix: also check inside the loop over
-/// sources in `src/linking.rs` (`initial_links`).
+/// Initial linking checks the flag every 64 sources inside each receiver's
+/// task: once per receiver lagged 8–13 s on the gallery (1,741 polygons).
 #[test]
-#[ignore = "initial linking checks cancellation too rarely (8-13 s lag on the gallery); see the doc comment"]
 fn cancelling_initial_linking_on_the_gallery_returns_within_a_second() {
     let scene = penumbra::scene::library::gallery().unwrap();
     check_global_pass_cancels(&scene, Duration::from_millis(300));
@@ -869,14 +868,20 @@ fn budgets_stop_with_clear_errors_from_scripts() {
     let out = sb
         .run(&format!(
             "{SMALL_SCENE_RHAI}let g = global_pass(s, #{{ accuracy: \"low\" }});
+let forced = local_pass(g, #{{ max_triangles: 1, min_angle: 30 }});
 let small = local_pass(g, #{{ max_triangles: 16, min_angle: 30 }});
 let big = local_pass(g, #{{ max_triangles: 4000, min_angle: 30 }});
-print(small.triangles(0).len()); print(big.triangles(0).len());"
+print(forced.triangles(0).len()); print(small.triangles(0).len()); print(big.triangles(0).len());"
         ))
         .unwrap();
-    let (small, big): (usize, usize) = (out[0].parse().unwrap(), out[1].parse().unwrap());
-    // Discontinuity constraints may force a few triangles past the budget.
-    assert!(small <= 48 && small < big, "{small} vs {big}");
+    let n: Vec<usize> = out.iter().map(|l| l.parse().unwrap()).collect();
+    let (forced, small, big) = (n[0], n[1], n[2]);
+    // The constraints (outline, discontinuities, leaf corners) force a
+    // triangulation the budget cannot go below; refinement stops at the cap.
+    assert!(
+        small <= forced.max(16) * 2 && small < big,
+        "forced {forced}, small {small}, big {big}"
+    );
     let e = sb.err(&format!(
         "{SMALL_SCENE_RHAI}let g = global_pass(s, #{{ accuracy: \"low\" }}); local_pass(g, #{{ max_triangles: 0 }});"
     ));
