@@ -52,9 +52,11 @@ impl VisibleFormFactor {
 }
 
 /// Fixed-point resolution of the overlay: the source's extent maps to about
-/// ±2^40 integer units, far inside i64's conservative range (2^61) and fine
-/// enough (1e-12 of the source size) to keep thin slivers of light.
-const FIXED_BITS: i32 = 40;
+/// ±2^30 integer units (1e-9 of the source size, fine enough for thin
+/// slivers of light). At 2^40 i_overlay's split solver ran for minutes on
+/// the exhibit room's method D (38 % in `CrossSolver::cross`; 2^30: 4 s for
+/// the whole local pass).
+const FIXED_BITS: i32 = 30;
 
 /// Form factor from the point `x` (unit normal `n`) to the part of `source`
 /// visible from `x`, given candidate occluders (convex planar polygons in

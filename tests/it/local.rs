@@ -190,17 +190,14 @@ fn square_occluder_in_the_shaft_matches_howell() {
 #[test]
 fn hole_in_the_middle_leaves_a_ring() {
     // A small occluder strictly inside the shaft: the visible part is the
-    // source with a hole (outer ring ccw + hole cw).
+    // source with a hole (outer ring ccw + hole cw). Within the overlay's
+    // fixed-point resolution (1e-9 of the source size).
     let c = 3.0;
     let src = source_polygon(&ceiling_rect(-1.0, 2.0, -1.5, 1.0, c));
     let occ = ceiling_rect(-0.1, 0.2, -0.3, 0.1, 1.5); // ×2
     let f = visible_form_factor(DVec3::ZERO, DVec3::Z, &src, &[&occ]);
     let exact = howell_rect(-1.0, 2.0, -1.5, 1.0, c) - howell_rect(-0.2, 0.4, -0.6, 0.2, c);
-    assert!(
-        (f.visible - exact).abs() < 1e-10,
-        "{} vs {exact}",
-        f.visible
-    );
+    assert!((f.visible - exact).abs() < 1e-9, "{} vs {exact}", f.visible);
     assert_eq!(f.blocking, 1);
 }
 
