@@ -158,6 +158,8 @@ macro_rules! draw_chart {
             .x_desc($spec.x_label.as_str())
             .y_desc($spec.y_label.as_str())
             .label_style((FONT_FAMILY, 14))
+            .x_label_formatter(&|v| tick_label(*v))
+            .y_label_formatter(&|v| tick_label(*v))
             .draw()
             .map_err(|e| PlotError::Draw(e.to_string()))?;
         for (i, (name, pts)) in $points.iter().enumerate() {
@@ -181,6 +183,21 @@ macro_rules! draw_chart {
             .draw()
             .map_err(|e| PlotError::Draw(e.to_string()))?;
     }};
+}
+
+/// A short axis label: at most 4 decimals without trailing zeros, or an
+/// exponent outside [1e-3, 1e5) (log axes otherwise print float noise such
+/// as "0.6000000000000001").
+fn tick_label(v: f64) -> String {
+    let a = v.abs();
+    if a == 0.0 {
+        return "0".into();
+    }
+    if !(1e-3..1e5).contains(&a) {
+        return format!("{v:.1e}");
+    }
+    let s = format!("{v:.4}");
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
 }
 
 /// Draws `spec` into an RGB8 buffer of `width × height × 3` bytes.
@@ -274,4 +291,19 @@ pub fn plot(spec: &PlotSpec, path: impl AsRef<Path>) -> Result<(), PlotError> {
         path: shown,
         message: e.to_string(),
     })
+}
+
+#[cfg(test)]
+mod tick_tests {
+    use super::tick_label;
+
+    #[test]
+    fn tick_labels_are_short() {
+        assert_eq!(tick_label(0.6000000000000001), "0.6");
+        assert_eq!(tick_label(20.0), "20");
+        assert_eq!(tick_label(0.0125), "0.0125");
+        assert_eq!(tick_label(0.0), "0");
+        assert_eq!(tick_label(2.5e-5), "2.5e-5");
+        assert_eq!(tick_label(3.0e6), "3.0e6");
+    }
 }
