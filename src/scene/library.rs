@@ -32,7 +32,9 @@ pub fn pyramid_floor() -> Result<Scene, SceneError> {
         DVec3::new(1.0, 0.0, 1.0),
         DVec3::new(1.0, 0.0, -1.0),
     ];
-    s.add_pyramid(&base, DVec3::new(0.0, 1.5, 0.0), grey(0.5))?;
+    // Apex 2.5 m: at 1.5 m the line from either source over the apex lands
+    // inside the base, so the floor had no visible shadow.
+    s.add_pyramid(&base, DVec3::new(0.0, 2.5, 0.0), grey(0.5))?;
     let light = Material::emitter(Spectrum::splat(100.0));
     for (cx, cz) in [(-1.5, -0.5), (1.2, 0.8)] {
         let y = 4.0;

@@ -317,6 +317,16 @@ fn library_scenes() {
         4
     );
     assert!(set.count_order(Order::D2) > 0);
+    // The pyramid casts visible shadows on the floor (beyond its base).
+    assert!(
+        set.segments(0)
+            .iter()
+            .filter(|s| s.order != Order::D0)
+            .count()
+            >= 4,
+        "{:?}",
+        set.segments(0)
+    );
     let e = library::exhibit_room().unwrap();
     assert_eq!(e.polygon_count(), 47);
     assert_eq!(e.emitters().len(), 2);
