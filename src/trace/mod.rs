@@ -256,29 +256,11 @@ impl Tracer {
         b: &[DVec3],
         ignore: &[PolygonId],
     ) -> Vec<PolygonId> {
-        let Some(bvh) = self.bvh.as_ref() else {
-            return Vec::new();
-        };
-        let eps = REL_EPS * self.size;
-        let shaft = Shaft::new(a, b, eps);
-        let bx = shaft.bounds;
         let mut out = Vec::new();
-        bvh.boxes(
-            |min, max| Aabb { min, max }.overlaps(&bx, eps) && shaft.box_may_meet(min, max),
-            |k| {
-                let id = self.set.prims[k].id;
-                if id != DUMMY {
-                    let id = id as usize;
-                    if !ignore.contains(&id)
-                        && self.bounds[id].overlaps(&bx, eps)
-                        && shaft.polygon_may_meet(self.vertices(id))
-                    {
-                        out.push(id);
-                    }
-                }
-                true
-            },
-        );
+        self.visit_shaft(a, b, ignore, |id| {
+            out.push(id);
+            true
+        });
         out.sort_unstable();
         out.dedup();
         out
@@ -294,32 +276,46 @@ impl Tracer {
         ignore: &[PolygonId],
         pred: impl Fn(PolygonId) -> bool,
     ) -> bool {
+        let mut found = false;
+        self.visit_shaft(a, b, ignore, |id| {
+            found = pred(id);
+            !found
+        });
+        found
+    }
+
+    /// Calls `visit` for each shaft candidate (possibly more than once)
+    /// until it returns false.
+    fn visit_shaft(
+        &self,
+        a: &[DVec3],
+        b: &[DVec3],
+        ignore: &[PolygonId],
+        mut visit: impl FnMut(PolygonId) -> bool,
+    ) {
         let Some(bvh) = self.bvh.as_ref() else {
-            return false;
+            return;
         };
         let eps = REL_EPS * self.size;
         let shaft = Shaft::new(a, b, eps);
         let bx = shaft.bounds;
-        let mut found = false;
         bvh.boxes(
             |min, max| Aabb { min, max }.overlaps(&bx, eps) && shaft.box_may_meet(min, max),
             |k| {
                 let id = self.set.prims[k].id;
-                if id != DUMMY {
-                    let id = id as usize;
-                    if !ignore.contains(&id)
-                        && self.bounds[id].overlaps(&bx, eps)
-                        && shaft.polygon_may_meet(self.vertices(id))
-                        && pred(id)
-                    {
-                        found = true;
-                        return false;
-                    }
+                if id == DUMMY {
+                    return true;
                 }
-                true
+                let id = id as usize;
+                if ignore.contains(&id)
+                    || !self.bounds[id].overlaps(&bx, eps)
+                    || !shaft.polygon_may_meet(self.vertices(id))
+                {
+                    return true;
+                }
+                visit(id)
             },
         );
-        found
     }
 
     /// Polygons whose bounding boxes overlap `bounds` (relative tolerance),
