@@ -416,10 +416,12 @@ pub fn global_pass_with_links(
 
     // The first solve uses the initial links only; it gives the oracle real
     // source radiosities and fixes the radiometric scale of ε.
+    let mut rows: Vec<Option<Vec<solve::LeafRow>>> = vec![None; n];
     let t1 = Instant::now();
     let bootstrap = ToleranceScale::Exitance(scene.brightest_exitance());
     let (sweeps, change) = solve_all(
         &mut hierarchy,
+        &mut rows,
         &reflectance,
         &emission,
         options.solve_fraction * bootstrap.value(),
@@ -440,6 +442,7 @@ pub fn global_pass_with_links(
             scene,
             tracer,
             &mut hierarchy,
+            &mut rows,
             &reflectance,
             epsilon,
             min_area,
@@ -455,6 +458,7 @@ pub fn global_pass_with_links(
         let t1 = Instant::now();
         let (sweeps, change) = solve_all(
             &mut hierarchy,
+            &mut rows,
             &reflectance,
             &emission,
             solve_threshold,
@@ -472,6 +476,7 @@ pub fn global_pass_with_links(
         scene,
         tracer,
         &mut hierarchy,
+        &mut rows,
         &reflectance,
         0.05 * epsilon,
         options.final_visibility_rays,
@@ -482,6 +487,7 @@ pub fn global_pass_with_links(
         let t1 = Instant::now();
         let (sweeps, change) = solve_all(
             &mut hierarchy,
+            &mut rows,
             &reflectance,
             &emission,
             solve_threshold,
@@ -539,6 +545,7 @@ fn resample_visibility(
     scene: &Scene,
     tracer: &Tracer,
     hierarchy: &mut Hierarchy,
+    rows: &mut [Option<Vec<solve::LeafRow>>],
     reflectance: &[Spectrum],
     significant: f64,
     rays: u32,
@@ -565,8 +572,9 @@ fn resample_visibility(
     let counts = hierarchy
         .trees
         .par_iter_mut()
+        .zip(rows.par_iter_mut())
         .enumerate()
-        .map(|(p, tree)| -> Result<usize, GlobalError> {
+        .map(|(p, (tree, rows))| -> Result<usize, GlobalError> {
             control.check()?;
             let rho = reflectance[p];
             let mut count = 0;
@@ -604,6 +612,11 @@ fn resample_visibility(
                     count += 1;
                 }
             }
+            if count > 0
+                && let Some(rows) = rows
+            {
+                solve::refresh_visibility(tree, rows);
+            }
             Ok(count)
         })
         .collect::<Result<Vec<usize>, GlobalError>>()?;
@@ -616,6 +629,7 @@ fn refine_all(
     scene: &Scene,
     tracer: &Tracer,
     hierarchy: &mut Hierarchy,
+    rows: &mut [Option<Vec<solve::LeafRow>>],
     reflectance: &[Spectrum],
     epsilon: f64,
     min_area: f64,
@@ -664,7 +678,10 @@ fn refine_all(
             .collect::<Result<_, GlobalError>>()?;
         let mut requests: Vec<NodeRef> = Vec::new();
         let mut changed = false;
-        for o in outcomes {
+        for (p, o) in outcomes.into_iter().enumerate() {
+            if o.changed {
+                rows[p] = None;
+            }
             changed |= o.changed;
             requests.extend(o.requests);
         }
@@ -672,6 +689,7 @@ fn refine_all(
         requests.dedup();
         for r in &requests {
             hierarchy.trees[r.polygon].subdivide(r.node, min_area, mode);
+            rows[r.polygon] = None;
         }
         let nodes = hierarchy.node_count();
         if nodes > options.max_nodes {
@@ -703,6 +721,7 @@ fn refine_all(
 /// (r ≈ 0.7 there; measured against Mitsuba 3).
 fn solve_all(
     hierarchy: &mut Hierarchy,
+    rows: &mut [Option<Vec<solve::LeafRow>>],
     reflectance: &[Spectrum],
     emission: &[Spectrum],
     threshold: f64,
@@ -710,14 +729,18 @@ fn solve_all(
     options: &GlobalOptions,
     control: &Control,
 ) -> Result<(usize, f64), GlobalError> {
-    let snapshot = refine::Snapshot::take(&hierarchy.trees, min_area);
-    let rows: Vec<Vec<solve::LeafRow>> = hierarchy
-        .trees
-        .par_iter()
-        .enumerate()
-        .map(|(p, t)| solve::leaf_rows(t, reflectance[p], &snapshot))
-        .collect();
-    drop(snapshot);
+    // Rows are cached between solves: only trees whose nodes or links
+    // changed are rebuilt (most trees keep theirs across iterations).
+    if rows.iter().any(Option::is_none) {
+        let snapshot = refine::Snapshot::take(&hierarchy.trees, min_area);
+        hierarchy
+            .trees
+            .par_iter()
+            .zip(rows.par_iter_mut())
+            .enumerate()
+            .filter(|(_, (_, r))| r.is_none())
+            .for_each(|(p, (t, r))| *r = Some(solve::leaf_rows(t, reflectance[p], &snapshot)));
+    }
     let mut change = f64::INFINITY;
     let mut remaining = f64::INFINITY;
     let mut last = f64::INFINITY;
@@ -732,9 +755,12 @@ fn solve_all(
         change = hierarchy
             .trees
             .par_iter_mut()
-            .zip(&rows)
+            .zip(&*rows)
             .enumerate()
-            .map(|(p, (t, r))| solve::sweep_tree(t, r, reflectance[p], emission[p], &previous))
+            .map(|(p, (t, r))| {
+                let r = r.as_deref().unwrap_or_default();
+                solve::sweep_tree(t, r, reflectance[p], emission[p], &previous)
+            })
             .collect::<Vec<f64>>()
             .into_iter()
             .fold(0.0, f64::max);

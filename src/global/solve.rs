@@ -23,7 +23,9 @@
 use super::link::{Link, NodeIndex, NodeRef};
 use super::node::Tree;
 use super::refine::Snapshot;
-use crate::formfactor::{centroid3, node_to_node, point_polygon, polygon_mean, separated_by};
+use crate::formfactor::{
+    Visibility, centroid3, node_to_node, point_polygon, polygon_mean, separated_by,
+};
 use crate::geom::DVec3;
 
 /// Whether a vertex of `points` lies on (or behind) the plane through
@@ -39,10 +41,16 @@ fn touches_plane(points: &[DVec3], origin: DVec3, normal: DVec3) -> bool {
 use crate::scene::Spectrum;
 
 /// One leaf's gather: B_leaf = E + ρ Σ coefficient · B_source.
+///
+/// Each coefficient is a geometric factor times the visibility of the link
+/// it came from; `origins` remembers which link (node, index) and the
+/// factor, so a change of visibility alone ([`refresh_visibility`]) does
+/// not recompute the factors, which is most of the cost of a row.
 #[derive(Clone, Debug)]
 pub(crate) struct LeafRow {
     pub leaf: NodeIndex,
     pub terms: Vec<(NodeRef, f64)>,
+    origins: Vec<(NodeIndex, u32, f64)>,
 }
 
 /// The gather rows of every leaf of `tree` (none carry terms when the
@@ -51,25 +59,27 @@ pub(crate) fn leaf_rows(tree: &Tree, rho: Spectrum, snapshot: &Snapshot) -> Vec<
     let reflects = rho.max_channel() > 0.0;
     let normal = tree.frame.n;
     let mut rows = Vec::new();
-    let mut path: Vec<&Link> = Vec::new();
+    // Links on the current path: (node holding it, its index there).
+    let mut path: Vec<(NodeIndex, u32)> = Vec::new();
     // (node, number of ancestor links above it)
     let mut stack: Vec<(NodeIndex, usize)> = vec![(0, 0)];
     while let Some((i, above)) = stack.pop() {
         path.truncate(above);
         let n = &tree.nodes[i as usize];
         if let Some([l, r]) = n.children {
-            path.extend(n.links.iter());
+            path.extend((0..n.links.len() as u32).map(|k| (i, k)));
             stack.push((r, path.len()));
             stack.push((l, path.len()));
             continue;
         }
-        let mut terms = Vec::new();
+        let mut origins = Vec::new();
         if reflects {
-            terms.reserve(path.len() + n.links.len());
+            origins.reserve(path.len() + n.links.len());
             let outline = tree.world_outline(i);
             let centre = centroid3(&outline);
-            for link in &path {
-                if link.v <= 0.0 || link.f_max <= 0.0 {
+            for &(a, k) in &path {
+                let link = &tree.nodes[a as usize].links[k as usize];
+                if !may_transfer(link) {
                     continue;
                 }
                 let src = snapshot.view(link.source);
@@ -89,19 +99,47 @@ pub(crate) fn leaf_rows(tree: &Tree, rho: Spectrum, snapshot: &Snapshot) -> Vec<
                     })
                 };
                 if f > 0.0 {
-                    terms.push((link.source, f * link.v));
+                    origins.push((a, k, f));
                 }
             }
-            for link in &n.links {
-                let t = link.transfer();
-                if t > 0.0 {
-                    terms.push((link.source, t));
+            for (k, link) in n.links.iter().enumerate() {
+                if may_transfer(link) && link.f > 0.0 {
+                    origins.push((i, k as u32, link.f));
                 }
             }
         }
-        rows.push(LeafRow { leaf: i, terms });
+        let mut row = LeafRow {
+            leaf: i,
+            terms: Vec::with_capacity(origins.len()),
+            origins,
+        };
+        fill_terms(tree, &mut row);
+        rows.push(row);
     }
     rows
+}
+
+/// Whether a link can carry light now or after its visibility is
+/// re-estimated (partial links keep their term even at V = 0).
+fn may_transfer(link: &Link) -> bool {
+    link.f_max > 0.0 && (link.v > 0.0 || link.visibility == Visibility::Partial)
+}
+
+fn fill_terms(tree: &Tree, row: &mut LeafRow) {
+    row.terms.clear();
+    row.terms.extend(row.origins.iter().map(|&(a, k, f)| {
+        let link = &tree.nodes[a as usize].links[k as usize];
+        (link.source, f * link.v)
+    }));
+}
+
+/// Recomputes the coefficients of `rows` from the current visibilities of
+/// the links they came from; valid while the tree's nodes and links are
+/// otherwise unchanged.
+pub(crate) fn refresh_visibility(tree: &Tree, rows: &mut [LeafRow]) {
+    for row in rows {
+        fill_terms(tree, row);
+    }
 }
 
 /// One gather sweep of `tree` given every node's radiosity of the previous

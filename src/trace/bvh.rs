@@ -167,6 +167,11 @@ impl Bvh {
             child_mask(node, state.oct_inv4, &child_keep),
             {
                 if !visit(state.primitive_id as usize) {
+                    // The macro's `break` only leaves the loop over this
+                    // leaf's primitives; emptying the pending groups and
+                    // the stack ends the traversal itself.
+                    state.current_group = UVec2::ZERO;
+                    state.stack.clear();
                     break;
                 }
             }

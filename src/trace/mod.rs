@@ -278,7 +278,7 @@ impl Tracer {
     ) -> bool {
         let mut found = false;
         self.visit_shaft(a, b, ignore, |id| {
-            found = pred(id);
+            found = found || pred(id);
             !found
         });
         found

@@ -164,6 +164,13 @@ proptest! {
                     prop_assert!(cand.contains(&hit), "missed occluder {} between {} and {}", hit, i, j);
                 }
             }
+            // `shaft_any` answers "some candidate satisfies pred" whatever
+            // the traversal order: one chosen candidate, then none.
+            if let Some(&chosen) = cand.get(rng.f(0.0, cand.len() as f64) as usize) {
+                prop_assert!(tr.shaft_any(a, b, &ignore, |c| c == chosen), "shaft_any missed {}", chosen);
+            }
+            prop_assert!(!tr.shaft_any(a, b, &ignore, |_| false));
+            prop_assert_eq!(tr.shaft_any(a, b, &ignore, |_| true), !cand.is_empty());
         }
     }
 }
