@@ -532,15 +532,16 @@ pub struct VisNode<'a> {
 
 /// Estimates V_rs between two nodes.
 ///
-/// 1. Candidate occluders: [`Tracer::shaft_candidates`] between the two
-///    outlines (the two input polygons ignored), then an exact plane test: a
-///    candidate whose plane has both outlines on one closed side, or that
-///    lies behind the plane of one node while the other node is in front of
-///    it, can only touch segments lying in a plane, so it is dropped. No
-///    candidate left: fully visible.
-/// 2. Otherwise `rays` stratified rays between jittered points of both
-///    nodes, seeded by `seed` (derive it from the node ids so results do not
-///    depend on threads), tested with [`Tracer::occluded`].
+/// 1. `rays` stratified rays between jittered points of both nodes, seeded
+///    by `seed` (derive it from the node ids so results do not depend on
+///    threads), tested with [`Tracer::occluded`]. None open: occluded.
+/// 2. All open: fully visible only if the shaft proves it.
+///    [`Tracer::shaft_any`] looks for a candidate occluder between the two
+///    outlines (the two input polygons ignored) that survives an exact plane
+///    test: a candidate whose plane has both outlines on one closed side, or
+///    that lies behind the plane of one node while the other node is in
+///    front of it, can only touch segments lying in a plane, so it does not
+///    count. No candidate: fully visible.
 pub fn node_visibility(
     scene: &Scene,
     tracer: &Tracer,
@@ -552,15 +553,10 @@ pub fn node_visibility(
     let ignore = [receiver.polygon, source.polygon];
     let size = tracer.scene_size();
     let eps = 1e-9 * size;
-    let blocking = tracer.shaft_any(receiver.outline, source.outline, &ignore, |c| {
-        scene
-            .polygons
-            .get(c)
-            .is_none_or(|poly| !separated(poly, receiver, source, eps))
-    });
-    if !blocking {
-        return VisibilityEstimate::FULL;
-    }
+    // The rays come first: in furnished rooms most pairs have some ray
+    // blocked, which settles "not fully visible" without building a shaft
+    // (gallery: 96 % of the pairs). Only pairs whose rays all pass need the
+    // shaft's proof that nothing at all is in the way.
     let n = rays.max(1);
     let mut rng = SplitMix64::new(seed);
     let side = (n as f64).sqrt().ceil().max(1.0) as u32;
@@ -590,6 +586,16 @@ pub fn node_visibility(
             open += 1;
             w_open += w;
         }
+    }
+    if open == n
+        && !tracer.shaft_any(receiver.outline, source.outline, &ignore, |c| {
+            scene
+                .polygons
+                .get(c)
+                .is_none_or(|poly| !separated(poly, receiver, source, eps))
+        })
+    {
+        return VisibilityEstimate::FULL;
     }
     if open == 0 {
         VisibilityEstimate {

@@ -3,29 +3,32 @@
 // discontinuity-driven and regular subdivision (global pass, piecewise
 // constant leaves), on log-log axes.
 //
-// The reference is analytic and independent of the library: a 1 × 1 m
-// emitter (E = 1) at height 1 over a 2 × 2 m floor (ρ = 0.5), and a 0.6 m
-// square occluder turned 30° about the vertical at height 0.3 (so no shadow
-// boundary is aligned with the regular subdivision's axes). Source and
-// occluder are black and the floor cannot see itself, so the floor's
-// radiosity is exactly its direct illumination B(x) = ρ·E·F_vis(x). F_vis is
-// the point-to-polygon form factor (Lambert's contour formula) of the
-// source minus that of the source ∩ the occluder projected from x onto the
-// source plane (a convex clip, Sutherland–Hodgman). The script checks the
-// contour formula against Howell's corner formula for the unoccluded source.
+// The default scene is the paper's (Figures 3-4): a 6 × 6 m floor
+// (ρ = 0.5), a pyramid standing on it (base 2 × 2 m turned 25° about the
+// vertical, so its D0 edges are not aligned with the regular subdivision's
+// axes; apex 2.5 m) and two small triangular sources at 4 m. Sources and
+// pyramid are black and the floor cannot see itself, so the floor's
+// radiosity is exactly its direct illumination B(x) = ρ·Σ E·F_vis(x),
+// computed here independently of the library: F_vis is the point-to-polygon
+// form factor (Lambert's contour formula) of the source minus that of the
+// source ∩ the pyramid's shadow seen from x on the source plane. The pyramid
+// is convex, so that shadow is convex: the apex projected from x, swept
+// along the directions from x to the base corners (the base lies on the
+// floor, so those rays never rise); a Sutherland–Hodgman clip gives the
+// hidden part. Under the pyramid B = 0. The script checks the contour
+// formula against Howell's corner formula for an unoccluded square.
 //
-// Difference from the paper: the paper's scene (the pyramid) has D0
-// discontinuities where the pyramid meets the floor; a contact edge has no
-// closed-form visible region this simple, so this scene has only D1/D2
-// (penumbra) boundaries; the occluder is low (0.3 m) so the umbra boundary
-// is sharp.  Errors are divided by the floor's maximum exact radiosity (the
-// paper scaled the maximum brightness to 1) and sampled at the centres of a
-// 60 × 60 grid (the paper: vertices of a 400 × 400 grid).
+// Variants (ARGS[0]): "pyramid" (default), "floating" (a 0.6 m square
+// occluder at 0.3 m under a 1 × 1 m source: only D1/D2 boundaries), "wall"
+// (a thin 0.8 × 0.4 m wall standing on the floor: one D0 segment).
+// Errors are divided by the floor's maximum exact radiosity (the paper
+// scaled the maximum brightness to 1) and sampled at the centres of an
+// N × N grid (the paper: vertices of a 400 × 400 grid).
 //
-// Writes out/paper/fig3/ (fig3_wall/ for "wall"): fig3.csv, a log-log plot per
-// strategy and sweep (fig3_<strategy>_<sweep>.png) and the floor
-// leaves of the finest solutions.
-// Run: target/release/penumbra run scripts/paper/fig3_convergence.rhai
+// Writes out/paper/fig3/ (fig3_<variant>/ for the others): fig3.csv, a
+// log-log plot per strategy and sweep (fig3_<strategy>_<sweep>.png) and the
+// floor leaves of the finest solutions.
+// Run: target/release/penumbra run scripts/paper/fig3_convergence.rhai [variant]
 import "common" as c;
 
 // (Rhai functions cannot see script constants: these are repeated as
@@ -58,8 +61,10 @@ fn ff_polygon(px, pz, h, poly) {
         let la = (ax * ax + ay * ay + az * az).sqrt();
         let lb = (bx * bx + by * by + bz * bz).sqrt();
         let cosg = (ax * bx + ay * by + az * bz) / (la * lb);
-        if cosg > 1.0 { cosg = 1.0; }
-        if cosg < -1.0 { cosg = -1.0; }
+        // min/max, not `if cosg > 1.0`: Rhai compares floats with a
+        // relative tolerance of f64::EPSILON, so 1.0000000000000002 > 1.0
+        // is false there, and acos of it is NaN.
+        cosg = cosg.min(1.0).max(-1.0);
         sum += cosg.acos() * cy / cl;
     }
     (sum / (2.0 * 3.141592653589793)).abs()
@@ -118,59 +123,135 @@ fn ccw(poly) {
 
 // ---- the scene -------------------------------------------------------
 
-// ARGS[0]: "floating" (default) or "wall": a 0.8 m long, 0.4 m high black
-// wall standing on the floor, turned 30°, whose foot is a D0 discontinuity
-// (the case the paper blames for regular subdivision's stalled max error).
-let variant = if ARGS.len() > 0 { ARGS[0] } else { "floating" };
-if !["floating", "wall"].contains(variant) { throw `fig3: ARGS[0] must be "floating" or "wall", got ${variant}`; }
-let dir = if variant == "wall" { "paper/fig3_wall/" } else { "paper/fig3/" };
+let variant = if ARGS.len() > 0 { ARGS[0] } else { "pyramid" };
+if !["pyramid", "floating", "wall"].contains(variant) { throw `fig3: ARGS[0] must be "pyramid", "floating" or "wall", got ${variant}`; }
+let dir = if variant == "pyramid" { "paper/fig3/" } else { `paper/fig3_${variant}/` };
 
-let src_xz = ccw([[0.5, 0.5], [1.5, 0.5], [1.5, 1.5], [0.5, 1.5]]);
-let ang = 30.0 * PI / 180.0;
 let s = scene();
 let black = material(#{ reflectance: [0.0, 0.0, 0.0] });
-let floor = s.add_quad([0.0, 0.0, 0.0], [0.0, 0.0, 2.0], [2.0, 0.0, 0.0], material(#{ reflectance: [RHO, RHO, RHO] }));
-let light = s.add_quad([0.5, SRC_Y, 0.5], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0], material(#{ emission: [1.0, 1.0, 1.0] }));
-// occ: #{ kind, pts (xz), h }
-let occ = #{ kind: variant, pts: [], h: 0.0 };
-if variant == "floating" {
+let floor_mat = material(#{ reflectance: [RHO, RHO, RHO] });
+// The exact model: `sources` (each #{ pts: [[x, z]...] ccw, h, e }) and
+// the occluder `occ` (#{ kind, pts (xz), h, apex }).
+let sources = [];
+let occ = #{ kind: variant, pts: [], h: 0.0, apex: [0.0, 0.0] };   // apex (x, z)
+let floor = ();
+let lights = [];
+let extent = 0.0;    // floor side
+let origin = 0.0;    // floor corner (x = z = origin)
+if variant == "pyramid" {
+    extent = 6.0; origin = -3.0;
+    floor = s.add_quad([-3.0, 0.0, -3.0], [0.0, 0.0, 6.0], [6.0, 0.0, 0.0], floor_mat);
+    let turn = 25.0 * PI / 180.0;
+    let base = [];
     for k in 0..4 {
-        let t = ang + k * PI / 2.0 + PI / 4.0;
-        occ.pts.push([1.0 + 0.3 * 2.0.sqrt() * t.cos(), 1.05 + 0.3 * 2.0.sqrt() * t.sin()]);
+        let t = turn + k * PI / 2.0 + PI / 4.0;
+        occ.pts.push([2.0.sqrt() * t.cos(), 2.0.sqrt() * t.sin()]);
     }
     occ.pts = ccw(occ.pts);
-    occ.h = OCC_Y;
-    let pts = [];
-    for q in occ.pts { pts.push([q[0], OCC_Y, q[1]]); }
-    s.add_polygon(pts, black);       // facing is irrelevant to blocking
+    for q in occ.pts { base.push([q[0], 0.0, q[1]]); }
+    occ.h = 2.5;
+    s.add_pyramid(base, [0.0, 2.5, 0.0], black);
+    for cxz in [[-1.5, -0.5], [1.2, 0.8]] {
+        let cx = cxz[0]; let cz = cxz[1];
+        let tri = [[cx - 0.3, cz - 0.25], [cx + 0.3, cz - 0.25], [cx, cz + 0.35]];
+        // In this order the counter-clockwise rule makes the front face down.
+        let pts = [];
+        for q in tri { pts.push([q[0], 4.0, q[1]]); }
+        let id = s.add_polygon(pts, material(#{ emission: [1.0, 1.0, 1.0] }));
+        lights.push(id);
+        sources.push(#{ pts: ccw(tri), h: 4.0, e: 1.0 });
+    }
 } else {
-    let c = [1.0, 1.1];
-    let u = [0.4 * ang.cos(), 0.4 * ang.sin()];
-    occ.pts = [[c[0] - u[0], c[1] - u[1]], [c[0] + u[0], c[1] + u[1]]];
-    occ.h = 0.4;
-    let a = occ.pts[0]; let b = occ.pts[1];
-    s.add_polygon([[a[0], 0.0, a[1]], [b[0], 0.0, b[1]], [b[0], 0.4, b[1]], [a[0], 0.4, a[1]]], black);
+    extent = 2.0; origin = 0.0;
+    floor = s.add_quad([0.0, 0.0, 0.0], [0.0, 0.0, 2.0], [2.0, 0.0, 0.0], floor_mat);
+    lights.push(s.add_quad([0.5, SRC_Y, 0.5], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0], material(#{ emission: [1.0, 1.0, 1.0] })));
+    sources.push(#{ pts: ccw([[0.5, 0.5], [1.5, 0.5], [1.5, 1.5], [0.5, 1.5]]), h: SRC_Y, e: 1.0 });
+    let ang = 30.0 * PI / 180.0;
+    if variant == "floating" {
+        for k in 0..4 {
+            let t = ang + k * PI / 2.0 + PI / 4.0;
+            occ.pts.push([1.0 + 0.3 * 2.0.sqrt() * t.cos(), 1.05 + 0.3 * 2.0.sqrt() * t.sin()]);
+        }
+        occ.pts = ccw(occ.pts);
+        occ.h = OCC_Y;
+        let pts = [];
+        for q in occ.pts { pts.push([q[0], OCC_Y, q[1]]); }
+        s.add_polygon(pts, black);       // facing is irrelevant to blocking
+    } else {
+        let c = [1.0, 1.1];
+        let u = [0.4 * ang.cos(), 0.4 * ang.sin()];
+        occ.pts = [[c[0] - u[0], c[1] - u[1]], [c[0] + u[0], c[1] + u[1]]];
+        occ.h = 0.4;
+        let a = occ.pts[0]; let b = occ.pts[1];
+        s.add_polygon([[a[0], 0.0, a[1]], [b[0], 0.0, b[1]], [b[0], 0.4, b[1]], [a[0], 0.4, a[1]]], black);
+    }
 }
 
-/// Exact radiosity at floor point (x, 0, z): source at y = 1.0, ρ = 0.5
-/// (SRC_Y, RHO). The occluder's shadow on the source plane seen from the
-/// point: the projected square; for the wall, the region between the rays
-/// from the point through the wall's two feet, beyond its top edge
-/// (truncated 1e3 m out, far past the source).
-fn exact(x, z, src_xz, occ) {
-    let f = ff_polygon(x, z, 1.0, src_xz);
+/// Convex hull (counter-clockwise for `side`) of points [x, z]: Andrew's
+/// monotone chain.
+fn hull(points) {
+    let p = points;
+    p.sort(|a, b| if a[0] < b[0] || (a[0] == b[0] && a[1] < b[1]) { -1 } else if a[0] == b[0] && a[1] == b[1] { 0 } else { 1 });
+    if p.len() < 3 { return p; }
+    let lower = [];
+    for q in p {
+        while lower.len() >= 2 && side(lower[lower.len() - 2], lower[lower.len() - 1], q) <= 0.0 { lower.pop(); }
+        lower.push(q);
+    }
+    let upper = [];
+    let r = p; r.reverse();
+    for q in r {
+        while upper.len() >= 2 && side(upper[upper.len() - 2], upper[upper.len() - 1], q) <= 0.0 { upper.pop(); }
+        upper.push(q);
+    }
+    lower.pop(); upper.pop();
+    lower + upper
+}
+
+/// Point-in-convex-polygon (ccw) in the xz plane.
+fn inside(p, poly) {
+    let n = poly.len();
+    for i in 0..n { if side(poly[i], poly[(i + 1) % n], p) < 0.0 { return false; } }
+    true
+}
+
+/// The occluder's shadow seen from floor point (x, 0, z) on the plane at
+/// height h (a convex polygon [x, z], possibly empty).
+fn shadow(x, z, h, occ) {
     let proj = [];
-    let scale = 1.0 / occ.h;
+    if occ.kind == "pyramid" {
+        // Apex projected from the point, swept along the (horizontal)
+        // directions to the base corners: truncated 1e4 m out.
+        let t = h / occ.h;
+        let a = [x + (occ.apex[0] - x) * t, z + (occ.apex[1] - z) * t];
+        proj.push(a);
+        for v in occ.pts { proj.push([a[0] + (v[0] - x) * 1e4, a[1] + (v[1] - z) * 1e4]); }
+        return hull(proj);
+    }
+    let scale = h / occ.h;
     if occ.kind == "floating" {
         for v in occ.pts { proj.push([x + (v[0] - x) * scale, z + (v[1] - z) * scale]); }
     } else {
+        // The wall: between the rays from the point through its two feet,
+        // beyond its top edge (truncated 1e3 m out, far past the source).
         let a = occ.pts[0]; let b = occ.pts[1];
         let far = scale + 1e3;
         proj = [[x + (a[0] - x) * scale, z + (a[1] - z) * scale], [x + (b[0] - x) * scale, z + (b[1] - z) * scale],
                 [x + (b[0] - x) * far, z + (b[1] - z) * far], [x + (a[0] - x) * far, z + (a[1] - z) * far]];
     }
-    let hidden = clip_convex(src_xz, ccw(proj));
-    0.5 * (f - ff_polygon(x, z, 1.0, hidden))
+    ccw(proj)
+}
+
+/// Exact radiosity at floor point (x, 0, z).
+fn exact(x, z, sources, occ) {
+    if occ.kind == "pyramid" && inside([x, z], occ.pts) { return 0.0; }
+    let b = 0.0;
+    for src in sources {
+        let f = ff_polygon(x, z, src.h, src.pts);
+        let hidden = clip_convex(src.pts, shadow(x, z, src.h, occ));
+        b += 0.5 * src.e * (f - ff_polygon(x, z, src.h, hidden));
+    }
+    b
 }
 
 // Self-check of the contour formula against Howell (unoccluded source).
@@ -178,7 +259,7 @@ for p in [[1.0, 1.0], [0.2, 1.7], [1.9, 0.1]] {
     let x = p[0]; let z = p[1];
     let howell = corner(1.5 - x, 1.5 - z, 1.0) - corner(0.5 - x, 1.5 - z, 1.0)
                - corner(1.5 - x, 0.5 - z, 1.0) + corner(0.5 - x, 0.5 - z, 1.0);
-    let contour = ff_polygon(x, z, SRC_Y, src_xz);
+    let contour = ff_polygon(x, z, SRC_Y, ccw([[0.5, 0.5], [1.5, 0.5], [1.5, 1.5], [0.5, 1.5]]));
     if (howell - contour).abs() > 1e-9 { throw `contour formula ${contour} vs Howell ${howell} at ${p}`; }
 }
 
@@ -187,20 +268,22 @@ let ref = [];
 let bmax = 0.0;
 for i in 0..N {
     for j in 0..N {
-        let x = 2.0 * (i + 0.5) / N;
-        let z = 2.0 * (j + 0.5) / N;
-        let b = exact(x, z, src_xz, occ);
+        let x = origin + extent * (i + 0.5) / N;
+        let z = origin + extent * (j + 0.5) / N;
+        let b = exact(x, z, sources, occ);
         pts.push([x, 0.0, z]);
         ref.push(b);
         if b > bmax { bmax = b; }
     }
 }
+let bad = ref.filter(|b| b.is_nan() || b.is_infinite() || b < 0.0);
+if bad.len() > 0 { throw `fig3: ${bad.len()} reference values are not finite`; }
 print(`scene: ${variant}; reference: ${N}×${N} points, max B = ${bmax}, umbra min = ${ref.reduce(|a, b| if b < a { b } else { a }, 1e9)}`);
 
 // ---- the sweep ---------------------------------------------------------
 
 let tolerances = [1.0, 0.5, 0.25, 0.12, 0.06, 0.03, 0.015];
-let d = discontinuities(s, #{ sources: [light] });
+let d = discontinuities(s, #{ sources: lights });
 print(`discontinuity segments on the floor: ${d.segments(floor).len()} (D0 ${d.count("D0")}, D1 ${d.count("D1")}, D2 ${d.count("D2")})`);
 let rows = [];
 print("");
@@ -211,7 +294,7 @@ print("subdivision   | sweep | tolerance | min_area | floor elements | RMS error
 // and min_area = 1.5 × 4 / 2^k, k = 4..10 (uniform refinement; k = 12 takes 80 s per strategy).
 let settings = [];
 for tol in tolerances { settings.push(#{ sweep: "tolerance", tolerance: tol, min_area: 1e-6 }); }
-for k in [4, 6, 8, 10] { settings.push(#{ sweep: "level", tolerance: 1e-4, min_area: 1.5 * 4.0 / (2.0 ** k), level: k }); }
+for k in [4, 6, 8, 10] { settings.push(#{ sweep: "level", tolerance: 1e-4, min_area: 1.5 * extent * extent / (2.0 ** k), level: k }); }
 let series = #{};
 for sub in ["discontinuity", "regular"] {
     for sw in ["tolerance", "level"] { series[`${sub}_${sw}`] = #{ n: [], rms: [], max: [] }; }
@@ -236,8 +319,12 @@ for sub in ["discontinuity", "regular"] {
         series[key].rms.push(rms);
         series[key].max.push(mx);
         if st.sweep == "tolerance" && tol == tolerances[tolerances.len() - 1] {
-            let top = camera(#{ eye: [1.0, 0.25, 1.0], target: [1.0, 0.0, 1.0], up: [0.0, 0.0, -1.0],
-                                fov: 151.9, width: 256, height: 256 });
+            let mid = origin + 0.5 * extent;
+            let top = if variant == "pyramid" {
+                camera(#{ eye: [mid, 3.5, mid], target: [mid, 0.0, mid], up: [0.0, 0.0, -1.0], fov: 81.2, width: 256, height: 256 })
+            } else {
+                camera(#{ eye: [mid, 0.25, mid], target: [mid, 0.0, mid], up: [0.0, 0.0, -1.0], fov: 151.9, width: 256, height: 256 })
+            };
             g.render(top, #{ samples: 2, overlay: "leaves" }).save(out_path(`${dir}leaves_${sub}.png`));
         }
     }

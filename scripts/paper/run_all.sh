@@ -22,7 +22,8 @@ run() {
     echo "($name $*: $(( $(date +%s) - start )) s)" | tee -a "out/paper/$log.log"
 }
 run fig4_subdivision fig4_subdivision
-run fig3_convergence fig3_convergence floating
+run fig3_convergence fig3_convergence pyramid
+run fig3_convergence_floating fig3_convergence floating
 run fig3_convergence_wall fig3_convergence wall
 # shellcheck disable=SC2086
 run fig6_fig7_exhibit fig6_fig7_exhibit $METHODS_FIG7
