@@ -58,6 +58,10 @@ pub struct Shader<'a> {
     tracer: &'a Tracer,
     global: &'a GlobalSolution,
     method: Method,
+    /// World outlines of every node, `[polygon][node]`: method B's point
+    /// factors need them at every shading call, and building them there
+    /// was a tenth of the gallery's shading time.
+    outlines: Vec<Vec<Vec<DVec3>>>,
     /// Work counters.
     pub counters: ShadeCounters,
 }
@@ -72,7 +76,19 @@ struct Transfer {
     v: f64,
     /// Whether V was recomputed exactly.
     exact: bool,
+    /// Whether the link's average over its receiver node was used instead
+    /// of a point factor (see [`SMOOTH_FRACTION`]).
+    averaged: bool,
 }
+
+/// A link whose point factor can vary over its receiver node by at most
+/// this fraction of the global pass's ε, in radiosity delivered
+/// (ρ B_s^max (F^max − F^min) V^max), is shaded with its stored average
+/// F·V instead of a recomputed point factor: the difference is invisible
+/// next to the tolerance the global solution was computed to, and such
+/// links (far, small sources) are most of a large room's links. Their
+/// share of the error bound is eq. 2's, which covers the difference.
+const SMOOTH_FRACTION: f64 = 1e-3;
 
 impl<'a> Shader<'a> {
     /// A shader for `method`.
@@ -82,11 +98,26 @@ impl<'a> Shader<'a> {
         global: &'a GlobalSolution,
         method: Method,
     ) -> Shader<'a> {
+        let outlines = if method == Method::A {
+            Vec::new()
+        } else {
+            global
+                .hierarchy
+                .trees
+                .iter()
+                .map(|t| {
+                    (0..t.nodes.len())
+                        .map(|i| t.world_outline(i as NodeIndex))
+                        .collect()
+                })
+                .collect()
+        };
         Shader {
             scene,
             tracer,
             global,
             method,
+            outlines,
             counters: ShadeCounters::default(),
         }
     }
@@ -212,19 +243,43 @@ impl<'a> Shader<'a> {
                 f: vf.unoccluded,
                 v: vf.visibility(),
                 exact: true,
+                averaged: false,
+            })
+        } else if self.smooth(l) {
+            Some(Transfer {
+                fv: l.f * l.v,
+                f: l.f,
+                v: l.v,
+                exact: false,
+                averaged: true,
             })
         } else {
             let tree = self.tree(l.source.polygon)?;
-            let outline = tree.world_outline(l.source.node);
+            let outline = self
+                .outlines
+                .get(l.source.polygon)?
+                .get(l.source.node as usize)?;
             self.counters.form_factors.fetch_add(1, Ordering::Relaxed);
-            let f = point_polygon(x, n, &outline, tree.frame.n);
+            let f = point_polygon(x, n, outline, tree.frame.n);
             Some(Transfer {
                 fv: f * l.v,
                 f,
                 v: l.v,
                 exact: false,
+                averaged: false,
             })
         }
+    }
+
+    /// Whether `l` qualifies for its stored average (see
+    /// [`SMOOTH_FRACTION`]).
+    fn smooth(&self, l: &Link) -> bool {
+        let Some(node) = self.global.hierarchy.node(l.source) else {
+            return false;
+        };
+        let rho = self.global.reflectance[l.receiver.polygon].max_channel();
+        let spread = rho * node.b_max.max_channel().max(0.0) * (l.f_max - l.f_min) * l.v_max;
+        spread <= SMOOTH_FRACTION * self.global.epsilon
     }
 
     /// The error bound of Shade at the local point `q` of polygon `id`: the
@@ -255,7 +310,9 @@ impl<'a> Shader<'a> {
                 }
                 _ => {
                     if let Some(t) = self.transfer(l, x, n, exact) {
-                        sum += if t.exact {
+                        sum += if t.averaged {
+                            bmax * (l.f_max * l.v_max) - bmin * (l.f_min * l.v_min)
+                        } else if t.exact {
                             (bmax - bmin) * (t.f * t.v)
                         } else {
                             (bmax * l.v_max - bmin * l.v_min) * t.f
