@@ -4,21 +4,24 @@
 //!
 //! The candidate occluders are clipped to the cone from `x` over the source
 //! and to the slab between `x` and the source plane (nothing behind `x` or
-//! beyond the source can block it), projected centrally from `x` onto the
-//! source plane, and subtracted from the source with i_overlay's integer
-//! engine in one pass (`NonZero` fill, every occluder counter-clockwise).
-//! Lambert's contour formula is then summed over the rings of what remains:
-//! the outer rings counter-clockwise, the holes clockwise, so the signed
-//! contour integrals add up to the form factor of the region with holes
-//! (no triangulation needed).
+//! beyond the source can block it) and projected centrally from `x` onto
+//! the source plane, where each becomes a convex "shadow" inside the source.
+//! The shadows are subtracted from the (convex) source one at a time by
+//! half-plane clipping, which keeps the visible region as disjoint convex
+//! pieces; Lambert's contour formula summed over the pieces is the form
+//! factor of the visible region.
+//!
+//! This replaced a single i_overlay boolean (`Difference`, i64 engine):
+//! projections of adjacent occluder faces share edges up to rounding, and
+//! on such near-coincident edges its snapping split solver sometimes ran
+//! for seconds on one point (10 s for 14 shadows of four or five vertices;
+//! method C on the exhibit room did not finish in 15 minutes). Convex
+//! clipping has no degenerate case that can stall, needs no integer grid,
+//! and is exact up to double rounding.
 
 use crate::formfactor::{point_polygon, point_polygon_signed_contour};
 use crate::geom::{DVec2, DVec3};
 use crate::scene::Polygon;
-use i_overlay::core::fill_rule::FillRule;
-use i_overlay::core::overlay::{Overlay, ShapeType};
-use i_overlay::core::overlay_rule::OverlayRule;
-use i_overlay::i_float::int::point::IntPoint;
 
 /// The two form factors method C needs from one point to one source.
 ///
@@ -31,10 +34,10 @@ pub struct VisibleFormFactor {
     /// Form factor to the whole source, ignoring occluders (exact).
     pub unoccluded: f64,
     /// Form factor to the part of the source visible from the point (exact up
-    /// to the overlay's fixed-point rounding, ~1e-12 of the source size).
+    /// to double rounding).
     pub visible: f64,
     /// Number of occluders that reached the source after clipping (0 means
-    /// no polygon boolean was needed).
+    /// no subtraction was needed).
     pub blocking: usize,
 }
 
@@ -51,12 +54,11 @@ impl VisibleFormFactor {
     }
 }
 
-/// Fixed-point resolution of the overlay: the source's extent maps to about
-/// ±2^30 integer units (1e-9 of the source size, fine enough for thin
-/// slivers of light). At 2^40 i_overlay's split solver ran for minutes on
-/// the exhibit room's method D (38 % in `CrossSolver::cross`; 2^30: 4 s for
-/// the whole local pass).
-const FIXED_BITS: i32 = 30;
+/// Pieces of the visible region smaller than this fraction of the source's
+/// area are dropped: they are rounding slivers along shared occluder edges,
+/// and their form factor is far below the double-precision noise of the
+/// contour sums.
+const SLIVER: f64 = 1e-14;
 
 /// Form factor from the point `x` (unit normal `n`) to the part of `source`
 /// visible from `x`, given candidate occluders (convex planar polygons in
@@ -105,26 +107,10 @@ pub fn visible_form_factor(
     let h_lo = 1e-12 * dx;
     let h_hi = dx * (1.0 - 1e-12);
 
-    let (lo, hi) = source.outline.bounds();
-    let center = 0.5 * (lo + hi);
-    let extent = (hi - lo).max_element();
-    if extent <= 0.0 || !extent.is_finite() {
-        return none;
-    }
-    let scale = (2f64).powi(FIXED_BITS) / extent;
-    let to_int = |p: DVec2| {
-        let q = (p - center) * scale;
-        IntPoint::new(q.x.round() as i64, q.y.round() as i64)
-    };
-
-    let mut overlay: Overlay<i64> = Overlay::new(4 * (occluders.len() + 1) + k);
-    let subject: Vec<IntPoint<i64>> = source.outline.points.iter().map(|&p| to_int(p)).collect();
-    overlay.add_contour(&subject, ShapeType::Subject);
-
+    let mut visible_part = VisiblePart::new(&source.outline.points, SLIVER * source.area);
+    let mut shadows: Vec<Shadow> = Vec::with_capacity(occluders.len());
     let mut poly: Vec<DVec3> = Vec::with_capacity(16);
     let mut tmp: Vec<DVec3> = Vec::with_capacity(16);
-    let mut ring2: Vec<DVec2> = Vec::with_capacity(16);
-    let mut blocking = 0;
     for occ in occluders {
         if occ.len() < 3 {
             continue;
@@ -143,54 +129,162 @@ pub fn visible_form_factor(
         if poly.len() < 3 {
             continue;
         }
-        ring2.clear();
-        for &p in &poly {
-            let h = frame.height(p);
-            let t = dx / (dx - h);
-            ring2.push(frame.to_local(x + (p - x) * t));
-        }
-        let area = signed_area(&ring2);
-        if area == 0.0 || !area.is_finite() {
+        let mut ring: Vec<DVec2> = poly
+            .iter()
+            .map(|&p| {
+                let t = dx / (dx - frame.height(p));
+                frame.to_local(x + (p - x) * t)
+            })
+            .collect();
+        let area = signed_area(&ring);
+        if area.abs() <= visible_part.sliver || !area.is_finite() {
             continue;
         }
         if area < 0.0 {
-            ring2.reverse();
+            ring.reverse();
         }
-        let contour: Vec<IntPoint<i64>> = ring2.iter().map(|&p| to_int(p)).collect();
-        overlay.add_contour(&contour, ShapeType::Clip);
-        blocking += 1;
+        shadows.push(Shadow {
+            area: area.abs(),
+            ring,
+        });
     }
+    let blocking = shadows.len();
     if blocking == 0 {
         return none;
     }
+    // Big shadows first: they remove most of the source while it is still
+    // one piece, so the small ones cut fewer pieces.
+    shadows.sort_by(|a, b| b.area.total_cmp(&a.area));
+    for sh in &shadows {
+        visible_part.subtract(&sh.ring);
+        if visible_part.pieces.is_empty() {
+            break;
+        }
+    }
 
-    let shapes = overlay.overlay(OverlayRule::Difference, FillRule::NonZero);
-    let inv = 1.0 / scale;
     let mut visible = 0.0;
     let mut world: Vec<DVec3> = Vec::with_capacity(16);
-    for shape in &shapes {
-        for (ci, contour) in shape.iter().enumerate() {
-            ring2.clear();
-            ring2.extend(
-                contour
-                    .iter()
-                    .map(|q| center + DVec2::new(q.x as f64, q.y as f64) * inv),
-            );
-            // Outer rings counter-clockwise, holes clockwise, whatever the
-            // engine's output convention.
-            let a = signed_area(&ring2);
-            if (ci == 0) != (a > 0.0) {
-                ring2.reverse();
-            }
-            world.clear();
-            world.extend(ring2.iter().map(|&p| frame.to_world(p)));
-            visible += point_polygon_signed_contour(x, n, &world, normal);
-        }
+    for piece in &visible_part.pieces {
+        world.clear();
+        world.extend(piece.iter().map(|&p| frame.to_world(p)));
+        visible += point_polygon_signed_contour(x, n, &world, normal);
     }
     VisibleFormFactor {
         unoccluded,
         visible: visible.clamp(0.0, unoccluded),
         blocking,
+    }
+}
+
+/// One occluder's central projection onto the source plane: a convex ring,
+/// counter-clockwise in the source's frame.
+struct Shadow {
+    area: f64,
+    ring: Vec<DVec2>,
+}
+
+/// The part of a convex source not yet covered by shadows, as disjoint
+/// convex pieces (counter-clockwise in the source's frame).
+///
+/// Subtracting a convex shadow C from a convex piece P splits P along C's
+/// edge lines: for edge i, the part of P outside edge i but inside edges
+/// 0..i is one new piece; what is inside every edge lies in C and goes.
+/// Everything is a half-plane clip in floating point, so there is no
+/// snapping, no integer grid and no degenerate case that can stall; the
+/// pieces tile the exact difference up to rounding, and their contour
+/// integrals add up to the form factor of the visible region.
+struct VisiblePart {
+    pieces: Vec<Vec<DVec2>>,
+    /// Pieces with less area than this are dropped.
+    sliver: f64,
+    next: Vec<Vec<DVec2>>,
+    rest: Vec<DVec2>,
+    out: Vec<DVec2>,
+    tmp: Vec<DVec2>,
+}
+
+impl VisiblePart {
+    fn new(source: &[DVec2], sliver: f64) -> VisiblePart {
+        let mut first = source.to_vec();
+        if signed_area(&first) < 0.0 {
+            first.reverse();
+        }
+        VisiblePart {
+            pieces: vec![first],
+            sliver,
+            next: Vec::new(),
+            rest: Vec::new(),
+            out: Vec::new(),
+            tmp: Vec::new(),
+        }
+    }
+
+    /// Removes the convex counter-clockwise `shadow` from every piece.
+    fn subtract(&mut self, shadow: &[DVec2]) {
+        let (lo, hi) = ring_bounds(shadow);
+        let k = shadow.len();
+        self.next.clear();
+        for piece in self.pieces.drain(..) {
+            let (plo, phi) = ring_bounds(&piece);
+            if plo.x >= hi.x || plo.y >= hi.y || phi.x <= lo.x || phi.y <= lo.y {
+                self.next.push(piece);
+                continue;
+            }
+            self.rest.clear();
+            self.rest.extend_from_slice(&piece);
+            for i in 0..k {
+                let a = shadow[i];
+                let e = shadow[(i + 1) % k] - a;
+                // Outside edge i: a new piece (unless it is a sliver).
+                self.out.clear();
+                self.out.extend_from_slice(&self.rest);
+                clip_by_2d(&mut self.out, &mut self.tmp, |p| -e.perp_dot(p - a));
+                if self.out.len() >= 3 && signed_area(&self.out) > self.sliver {
+                    self.next.push(self.out.clone());
+                }
+                // Inside edge i: go on with the next edge.
+                clip_by_2d(&mut self.rest, &mut self.tmp, |p| e.perp_dot(p - a));
+                if self.rest.len() < 3 || signed_area(&self.rest) <= self.sliver {
+                    break;
+                }
+            }
+        }
+        std::mem::swap(&mut self.pieces, &mut self.next);
+    }
+}
+
+fn ring_bounds(points: &[DVec2]) -> (DVec2, DVec2) {
+    points.iter().fold(
+        (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
+        |(lo, hi), &p| (lo.min(p), hi.max(p)),
+    )
+}
+
+/// [`clip_by`] in the plane.
+fn clip_by_2d(poly: &mut Vec<DVec2>, tmp: &mut Vec<DVec2>, f: impl Fn(DVec2) -> f64) {
+    let k = poly.len();
+    if k == 0 {
+        return;
+    }
+    tmp.clear();
+    let mut all_in = true;
+    for i in 0..k {
+        let p = poly[i];
+        let q = poly[(i + 1) % k];
+        let fp = f(p);
+        let fq = f(q);
+        if fp >= 0.0 {
+            tmp.push(p);
+        } else {
+            all_in = false;
+        }
+        if (fp >= 0.0) != (fq >= 0.0) {
+            let t = fp / (fp - fq);
+            tmp.push(p + (q - p) * t);
+        }
+    }
+    if !all_in {
+        std::mem::swap(poly, tmp);
     }
 }
 
