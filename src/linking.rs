@@ -122,6 +122,7 @@ pub fn initial_links(
     }
     let eps = 1e-9 * scene.size();
     let done = std::sync::atomic::AtomicU64::new(0);
+    control.progress("initial linking", 0, Some(n as u64));
     // Each unordered pair (r, s), r < s, is handled by r's task: visibility
     // is symmetric, so it is sampled once and shared by both directions.
     let per_lower: Vec<Vec<(PolygonId, [PairLinks; 2])>> = (0..n)

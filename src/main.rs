@@ -12,6 +12,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::atomic::Ordering;
 use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
 
 #[derive(Parser)]
 #[command(
@@ -126,25 +127,111 @@ impl Opts {
     }
 }
 
-/// Progress reports drawn as one indicatif bar per stage on stderr; when
-/// stderr is not a terminal (indicatif hides itself), stage starts and ends
-/// are printed as lines instead so logs still show them.
-fn progress_reporter() -> Arc<penumbra::control::ProgressFn> {
+/// Wall time per stage, from the progress reports: a run of a stage lasts
+/// from its first report (every stage reports 0 done when it starts) to
+/// its last, and the runs of a stage that runs several times (one render
+/// per view, one local pass per method) are summed.
+#[derive(Default)]
+struct StageTimes {
+    /// Stage names in the order they first ran, with their summed time.
+    done: Vec<(String, Duration)>,
+    /// Runs in progress: stage → (first report, last report).
+    open: Vec<(String, Instant, Instant)>,
+}
+
+impl StageTimes {
+    /// Records a report; false for a straggler (a parallel worker's report
+    /// that arrives after the stage's final one), which starts nothing.
+    fn report(&mut self, stage: &str, done: u64, finished: bool) -> bool {
+        let now = Instant::now();
+        let i = match self.open.iter().position(|(s, _, _)| s == stage) {
+            Some(i) => {
+                self.open[i].2 = now;
+                i
+            }
+            None if done == 0 || !self.done.iter().any(|(s, _)| s == stage) => {
+                self.open.push((stage.to_string(), now, now));
+                self.open.len() - 1
+            }
+            None => return false,
+        };
+        if finished {
+            let (s, first, last) = self.open.remove(i);
+            self.add(s, last - first);
+        }
+        true
+    }
+
+    fn add(&mut self, stage: String, time: Duration) {
+        match self.done.iter_mut().find(|(s, _)| *s == stage) {
+            Some((_, t)) => *t += time,
+            None => self.done.push((stage, time)),
+        }
+    }
+
+    /// Closes unfinished runs (a cancelled or failed stage) and returns
+    /// `stages: initial linking 1.2 s · global pass 3.1 s · …`, or `None`
+    /// when no stage ran.
+    fn summary(&mut self) -> Option<String> {
+        for (s, first, last) in std::mem::take(&mut self.open) {
+            self.add(s, last - first);
+        }
+        if self.done.is_empty() {
+            return None;
+        }
+        let parts: Vec<String> = self
+            .done
+            .iter()
+            .map(|(s, t)| format!("{s} {}", seconds(t.as_secs_f64())))
+            .collect();
+        Some(format!("stages: {}", parts.join(" · ")))
+    }
+}
+
+/// `0.04 s`, `1.2 s`, `34 s`.
+fn seconds(t: f64) -> String {
+    if t < 1.0 {
+        format!("{t:.2} s")
+    } else if t < 10.0 {
+        format!("{t:.1} s")
+    } else {
+        format!("{t:.0} s")
+    }
+}
+
+/// Progress reports drawn as one indicatif bar per stage on stderr (counts,
+/// elapsed time and an ETA when the amount of work is known, a spinner when
+/// it is not); when stderr is not a terminal (indicatif hides itself),
+/// stage starts and ends are printed as lines instead so logs still show
+/// them. Every report also feeds `times`.
+fn progress_reporter(times: Arc<Mutex<StageTimes>>) -> Arc<penumbra::control::ProgressFn> {
     let tty = std::io::stderr().is_terminal();
     let current: Mutex<Option<(String, indicatif::ProgressBar)>> = Mutex::new(None);
     Arc::new(move |stage: &str, done: u64, total: Option<u64>| {
+        let finished = total.is_some_and(|t| done >= t);
         let mut cur = current.lock().unwrap_or_else(|e| e.into_inner());
+        let live = times
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .report(stage, done, finished);
+        if !live {
+            return;
+        }
         if cur.as_ref().is_none_or(|(s, _)| s != stage) {
             if let Some((_, bar)) = cur.take() {
                 bar.finish_and_clear();
             }
-            let bar = match total {
-                Some(t) => indicatif::ProgressBar::new(t),
-                None => indicatif::ProgressBar::new_spinner(),
+            let (bar, template) = match total {
+                Some(t) => (
+                    indicatif::ProgressBar::new(t),
+                    "{msg:>15} [{bar:30}] {pos}/{len} {elapsed} (eta {eta})",
+                ),
+                None => (
+                    indicatif::ProgressBar::new_spinner(),
+                    "{msg:>15} {spinner} {pos} {elapsed}",
+                ),
             };
-            if let Ok(style) = indicatif::ProgressStyle::with_template(
-                "{msg:>12} [{bar:30}] {pos}/{len} {elapsed}",
-            ) {
+            if let Ok(style) = indicatif::ProgressStyle::with_template(template) {
                 bar.set_style(style.progress_chars("=> "));
             }
             bar.set_message(stage.to_string());
@@ -154,8 +241,13 @@ fn progress_reporter() -> Arc<penumbra::control::ProgressFn> {
             *cur = Some((stage.to_string(), bar));
         }
         if let Some((_, bar)) = cur.as_ref() {
+            if let Some(t) = total
+                && bar.length() != Some(t)
+            {
+                bar.set_length(t);
+            }
             bar.set_position(done);
-            if total.is_some_and(|t| done >= t) {
+            if finished {
                 bar.finish_and_clear();
                 if !tty {
                     eprintln!("[{stage}] done ({done})");
@@ -176,8 +268,9 @@ fn main() -> ExitCode {
         }
     };
     let mut control = Control::none();
+    let times = Arc::new(Mutex::new(StageTimes::default()));
     if !cli.opts.quiet {
-        control = control.with_progress(progress_reporter());
+        control = control.with_progress(progress_reporter(times.clone()));
     }
     let flag = control.flag();
     // The first Ctrl-C asks the running script or stage to stop; a second
@@ -190,7 +283,7 @@ fn main() -> ExitCode {
     if let Err(e) = handler {
         eprintln!("warning: Ctrl-C will not cancel scripts: {e}");
     }
-    match run(cli, control) {
+    match run(cli, control, &times) {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");
@@ -199,7 +292,8 @@ fn main() -> ExitCode {
     }
 }
 
-fn run(cli: Cli, control: Control) -> anyhow::Result<ExitCode> {
+fn run(cli: Cli, control: Control, times: &Mutex<StageTimes>) -> anyhow::Result<ExitCode> {
+    let quiet = cli.opts.quiet;
     let settings = cli.opts.settings(control);
     match cli.command.unwrap_or(Command::Repl) {
         Command::Run { file, args } => {
@@ -207,7 +301,14 @@ fn run(cli: Cli, control: Control) -> anyhow::Result<ExitCode> {
                 eprintln!("penumbra: no script file at {}", file.display());
                 return Ok(ExitCode::from(2));
             }
-            match script::run_file(&file, settings, &args) {
+            let result = script::run_file(&file, settings, &args);
+            // The per-stage summary, also after a failure or a cancel (the
+            // stages that did run are still worth knowing).
+            if !quiet && let Some(line) = times.lock().unwrap_or_else(|e| e.into_inner()).summary()
+            {
+                eprintln!("{line}");
+            }
+            match result {
                 Ok(_) => Ok(ExitCode::SUCCESS),
                 Err(e) if e.kind == ErrorKind::Cancelled => {
                     eprintln!("{}: cancelled", e.file);

@@ -286,26 +286,11 @@ pub fn locate(
     let mut stats = DiscontinuityStats::default();
     let mut raw: Vec<RawSegment> = Vec::new();
 
-    if want(Order::D0) {
-        control.check()?;
-        let ids: Vec<PolygonId> = (0..n).collect();
-        for chunk in ids.chunks(CHUNK) {
-            control.check()?;
-            let found: Vec<Vec<RawSegment>> = chunk
-                .par_iter()
-                .map(|&a| {
-                    let mut out = Vec::new();
-                    contact::contacts_on(scene, tracer, a, eps, &mut out);
-                    out
-                })
-                .collect();
-            raw.extend(found.into_iter().flatten());
-        }
-    }
-
+    // The wedges are built first so that the progress total (D0 receivers
+    // plus wedges) is known from the start.
+    let mut wedges = Vec::new();
     if (want(Order::D1) || want(Order::D2)) && !sources.is_empty() {
         let topo = topology::Topology::new(scene, eps);
-        let mut wedges = Vec::new();
         let mut counts = wedge::WedgeCounts::default();
         for &s in &sources {
             wedge::wedges_of(
@@ -321,24 +306,49 @@ pub fn locate(
         }
         stats.wedges_tried = counts.tried;
         stats.wedges_valid = counts.valid;
-        let total = wedges.len() as u64;
-        for (ci, chunk) in wedges.chunks(CHUNK).enumerate() {
+    }
+    let d0_units = if want(Order::D0) { n } else { 0 };
+    let total = (d0_units + wedges.len()) as u64;
+    control.progress("discontinuities", 0, Some(total));
+
+    if want(Order::D0) {
+        control.check()?;
+        let ids: Vec<PolygonId> = (0..n).collect();
+        for (ci, chunk) in ids.chunks(CHUNK).enumerate() {
             control.check()?;
             let found: Vec<Vec<RawSegment>> = chunk
                 .par_iter()
-                .map(|w| {
+                .map(|&a| {
                     let mut out = Vec::new();
-                    visibility::solve_wedge(w, scene, tracer, &ctx, &mut out);
+                    contact::contacts_on(scene, tracer, a, eps, &mut out);
                     out
                 })
                 .collect();
             raw.extend(found.into_iter().flatten());
             control.progress(
                 "discontinuities",
-                ((ci + 1) * CHUNK).min(wedges.len()) as u64,
+                ((ci + 1) * CHUNK).min(n) as u64,
                 Some(total),
             );
         }
+    }
+
+    for (ci, chunk) in wedges.chunks(CHUNK).enumerate() {
+        control.check()?;
+        let found: Vec<Vec<RawSegment>> = chunk
+            .par_iter()
+            .map(|w| {
+                let mut out = Vec::new();
+                visibility::solve_wedge(w, scene, tracer, &ctx, &mut out);
+                out
+            })
+            .collect();
+        raw.extend(found.into_iter().flatten());
+        control.progress(
+            "discontinuities",
+            (d0_units + ((ci + 1) * CHUNK).min(wedges.len())) as u64,
+            Some(total),
+        );
     }
     stats.segments_raw = raw.len();
     control.check()?;

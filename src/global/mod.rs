@@ -379,6 +379,7 @@ pub fn global_pass_with_links(
 ) -> Result<GlobalSolution, GlobalError> {
     let start = Instant::now();
     options.validate()?;
+    control.progress("global pass", 0, None);
     let n = scene.polygons.len();
     if links.per_receiver.len() != n {
         return Err(GlobalError::LinksMismatch {
@@ -494,6 +495,9 @@ pub fn global_pass_with_links(
         stats.final_change = change;
     }
     stats.converged = stats.final_change <= solve_threshold;
+    // The final report (done = total) ends the stage's spinner.
+    let iterations = stats.refinement_iterations as u64;
+    control.progress("global pass", iterations, Some(iterations));
 
     let mut leaf_depth = 0u64;
     for t in &hierarchy.trees {

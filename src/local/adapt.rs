@@ -82,11 +82,9 @@ where
             })
             .collect();
         calls += mesh.len();
-        control.progress(
-            "local refine",
-            round as u64,
-            Some(options.max_rounds as u64),
-        );
+        // No progress report here: this runs per polygon inside the local
+        // pass, which reports polygons done; a nested stage would make the
+        // two bars (and the stage timings) interleave.
         let full = mesh.len() >= options.mesh.max_triangles;
         if bad.is_empty() || round >= options.max_rounds || full {
             return Ok(Adapted {

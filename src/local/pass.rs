@@ -183,6 +183,7 @@ pub fn local_pass(
         .adaptive_tolerance
         .map(|t| t * scene.brightest_exitance());
     let done = std::sync::atomic::AtomicUsize::new(0);
+    control.progress("local pass", 0, Some(n as u64));
     let results: Vec<(PolygonSolution, f64, f64, usize)> = (0..n)
         .into_par_iter()
         .map(|id| {

@@ -74,6 +74,7 @@ where
 {
     let done = AtomicU64::new(0);
     let total = u64::from(height);
+    control.progress(stage, 0, Some(total));
     let rows: Result<Vec<Vec<[f32; 3]>>, Cancelled> = (0..height)
         .into_par_iter()
         .map(|y| {

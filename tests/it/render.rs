@@ -677,3 +677,71 @@ fn log_log_plot_png_has_the_requested_size() {
         Err(PlotError::Extension { .. })
     ));
 }
+
+/// A small lit room solved and rendered from a script by the `penumbra`
+/// binary with stderr piped; returns (exit code, stderr).
+fn run_small_script(quiet: bool) -> (i32, String) {
+    let dir = tempfile::tempdir().unwrap();
+    let script = dir.path().join("small.rhai");
+    std::fs::write(
+        &script,
+        r#"import "shapes" as shapes;
+let s = scene();
+s.add_room(vec3(0, 0, 0), vec3(2, 2, 2), material(#{ reflectance: [0.5, 0.5, 0.5] }));
+shapes::light_panel(s, [1.0, 1.999, 1.0], 0.5, [10.0, 10.0, 10.0]);
+s.add_box([0.7, 0.0, 0.7], [1.3, 0.5, 1.3], material(#{ reflectance: [0.5, 0.5, 0.5] }));
+let m = solve(s, #{ accuracy: "low", method: "D" });
+let cam = camera(#{ eye: [1.0, 1.5, 1.9], target: [1.0, 0.3, 1.0], width: 24, height: 16 });
+m.render(cam, #{ samples: 1 });
+m.render(cam, #{ samples: 1 });
+"#,
+    )
+    .unwrap();
+    let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_penumbra"));
+    c.current_dir(dir.path()).arg("--out").arg(dir.path());
+    if quiet {
+        c.arg("--quiet");
+    }
+    let o = c.arg("run").arg(&script).output().unwrap();
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn run_prints_one_stage_summary_line_unless_quiet() {
+    let (code, err) = run_small_script(false);
+    assert_eq!(code, 0, "{err}");
+    let lines: Vec<&str> = err.lines().filter(|l| l.starts_with("stages: ")).collect();
+    assert_eq!(lines.len(), 1, "one summary line in:\n{err}");
+    let line = lines[0];
+    // Every stage the script ran, in order, once each (the two renders
+    // are summed), each with a time in seconds.
+    let stages = [
+        "discontinuities",
+        "initial linking",
+        "global pass",
+        "local pass",
+        "render",
+    ];
+    let mut at = 0;
+    for s in stages {
+        let i = line[at..]
+            .find(&format!("{s} "))
+            .unwrap_or_else(|| panic!("{s} missing or out of order in {line:?}"));
+        at += i + s.len();
+        assert!(
+            line[at..].trim_start().split(' ').nth(1) == Some("s"),
+            "{line}"
+        );
+    }
+    assert_eq!(line.matches(" · ").count(), stages.len() - 1, "{line}");
+    // Piped stderr shows the stage milestones as lines.
+    assert!(err.contains("[render] done (16)"), "{err}");
+
+    let (code, err) = run_small_script(true);
+    assert_eq!(code, 0, "{err}");
+    assert!(!err.contains("stages:"), "--quiet printed {err:?}");
+    assert!(!err.contains("[render]"), "--quiet printed {err:?}");
+}
