@@ -2,7 +2,7 @@
 //! A–D, and the per-point error bounds of eqs. 2–4.
 
 use super::visible::visible_form_factor;
-use crate::formfactor::point_polygon;
+use crate::formfactor::{Visibility, point_polygon};
 use crate::geom::{DVec2, DVec3};
 use crate::global::{GlobalSolution, Link, NodeIndex, NodeRef, Tree};
 use crate::scene::{Polygon, PolygonId, Scene, Spectrum};
@@ -190,6 +190,23 @@ impl<'a> Shader<'a> {
     }
 
     fn transfer(&self, l: &Link, x: DVec3, n: DVec3, exact: bool) -> Option<Transfer> {
+        if exact && l.visibility == Visibility::Full {
+            // The global pass found no candidate occluder in the shaft from
+            // the whole receiver node to the source node, and x lies in the
+            // receiver node: the source is entirely visible from x, so the
+            // exact visible form factor is the unoccluded one, with no
+            // shaft query of our own (most of method C's links).
+            let tree = self.tree(l.source.polygon)?;
+            let outline = tree.world_outline(l.source.node);
+            self.counters.visibility.fetch_add(1, Ordering::Relaxed);
+            let f = point_polygon(x, n, &outline, tree.frame.n);
+            return Some(Transfer {
+                fv: f,
+                f,
+                v: 1.0,
+                exact: true,
+            });
+        }
         if exact {
             let src = self.source_polygon(l.source)?;
             self.counters.visibility.fetch_add(1, Ordering::Relaxed);
