@@ -164,6 +164,12 @@ struct LocateGrid {
     ny: usize,
     start: Vec<u32>,
     items: Vec<u32>,
+    /// Per triangle, what [`PolygonMesh::barycentric`] computes with the
+    /// division done once: `[b, (c − b)⊥ / d, c, (a − c)⊥ / d]` so that
+    /// λ₁ = k₁ · (p − b) and λ₂ = k₂ · (p − c). One cache line per
+    /// triangle instead of an index triple and three vertex loads, and no
+    /// division per candidate: the render's lookups spend their time here.
+    bary: Vec<[DVec2; 4]>,
 }
 
 impl PolygonMesh {
@@ -235,7 +241,10 @@ impl PolygonMesh {
         let mut best: Option<(usize, [f64; 3], f64)> = None;
         for &t in &g.items[g.start[cell] as usize..g.start[cell + 1] as usize] {
             let t = t as usize;
-            let b = self.barycentric(t, p);
+            let [pb, k1, pc, k2] = g.bary[t];
+            let l1 = k1.dot(p - pb);
+            let l2 = k2.dot(p - pc);
+            let b = [l1, l2, 1.0 - l1 - l2];
             let m = b[0].min(b[1]).min(b[2]);
             if m >= 0.0 {
                 return Some((t, b));
@@ -311,6 +320,24 @@ impl PolygonMesh {
                 }
             }
         }
+        // (c − b).perp_dot(p − b) = (c − b)⊥' · (p − b) with
+        // u⊥' = (−u.y, u.x).
+        let bary = self
+            .triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| self.vertices[i as usize]);
+                let inv = 1.0 / (b - a).perp_dot(c - a);
+                let cb = c - b;
+                let ac = a - c;
+                [
+                    b,
+                    DVec2::new(-cb.y, cb.x) * inv,
+                    c,
+                    DVec2::new(-ac.y, ac.x) * inv,
+                ]
+            })
+            .collect();
         self.grid = LocateGrid {
             origin: lo,
             inv_cell,
@@ -318,6 +345,7 @@ impl PolygonMesh {
             ny,
             start: counts,
             items,
+            bary,
         };
     }
 }

@@ -268,11 +268,13 @@ fn clip_by_2d(poly: &mut Vec<DVec2>, tmp: &mut Vec<DVec2>, f: impl Fn(DVec2) -> 
     }
     tmp.clear();
     let mut all_in = true;
+    // f once per vertex: the value at q is the next edge's fp.
+    let f0 = f(poly[0]);
+    let mut fp = f0;
     for i in 0..k {
         let p = poly[i];
         let q = poly[(i + 1) % k];
-        let fp = f(p);
-        let fq = f(q);
+        let fq = if i + 1 == k { f0 } else { f(q) };
         if fp >= 0.0 {
             tmp.push(p);
         } else {
@@ -282,6 +284,7 @@ fn clip_by_2d(poly: &mut Vec<DVec2>, tmp: &mut Vec<DVec2>, f: impl Fn(DVec2) -> 
             let t = fp / (fp - fq);
             tmp.push(p + (q - p) * t);
         }
+        fp = fq;
     }
     if !all_in {
         std::mem::swap(poly, tmp);
@@ -296,11 +299,13 @@ fn clip_by(poly: &mut Vec<DVec3>, tmp: &mut Vec<DVec3>, f: impl Fn(DVec3) -> f64
     }
     tmp.clear();
     let mut all_in = true;
+    // f once per vertex: the value at q is the next edge's fp.
+    let f0 = f(poly[0]);
+    let mut fp = f0;
     for i in 0..k {
         let p = poly[i];
         let q = poly[(i + 1) % k];
-        let fp = f(p);
-        let fq = f(q);
+        let fq = if i + 1 == k { f0 } else { f(q) };
         if fp >= 0.0 {
             tmp.push(p);
         } else {
@@ -310,6 +315,7 @@ fn clip_by(poly: &mut Vec<DVec3>, tmp: &mut Vec<DVec3>, f: impl Fn(DVec3) -> f64
             let t = fp / (fp - fq);
             tmp.push(p + (q - p) * t);
         }
+        fp = fq;
     }
     if !all_in {
         std::mem::swap(poly, tmp);
