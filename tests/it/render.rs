@@ -745,3 +745,109 @@ fn run_prints_one_stage_summary_line_unless_quiet() {
     assert!(!err.contains("stages:"), "--quiet printed {err:?}");
     assert!(!err.contains("[render]"), "--quiet printed {err:?}");
 }
+
+#[test]
+fn mesh_overlay_colours_on_a_known_mesh() {
+    use penumbra::local::mesh::{EdgeClass as MeshClass, MeshConstraint, MeshOptions, build_mesh};
+    // A 2 × 2 floor with a D0 line at x = 0.5 and a D1 line at x = 1.5
+    // (world), meshed as the local pass meshes it.
+    let mut s = Scene::new();
+    s.add_quad(DVec3::ZERO, DVec3::Z * 2.0, DVec3::X * 2.0, grey())
+        .unwrap();
+    let poly = &s.polygons[0];
+    let f = poly.frame;
+    let line = |x: f64, class: MeshClass| MeshConstraint {
+        a: f.to_local(DVec3::new(x, 0.0, 0.0)),
+        b: f.to_local(DVec3::new(x, 0.0, 2.0)),
+        class,
+    };
+    let cs = [line(0.5, MeshClass::D0), line(1.5, MeshClass::D1)];
+    let mesh = build_mesh(&poly.outline, &cs, &[], &MeshOptions::default()).unwrap();
+    // Every element edge as an overlay segment of its class (as
+    // `m.polygon_image(id, #{ overlay: "mesh" })` draws them).
+    let class = |c: MeshClass| match c {
+        MeshClass::D0 => EdgeClass::D0,
+        MeshClass::D1 => EdgeClass::D1,
+        MeshClass::D2 => EdgeClass::D2,
+        _ => EdgeClass::Mesh,
+    };
+    let mut segs = Vec::new();
+    let mut plain = Vec::new();
+    for t in 0..mesh.len() {
+        let p = mesh.triangle_points(t);
+        for i in 0..3 {
+            let c = mesh.edge_class[t][i];
+            segs.push(PlaneSegment {
+                a: p[i],
+                b: p[(i + 1) % 3],
+                class: class(c),
+            });
+            if c == MeshClass::None {
+                plain.push(0.5 * (p[i] + p[(i + 1) % 3]));
+            }
+        }
+    }
+    let o = PlaneOptions {
+        width: 128,
+        height: 128,
+        render: RenderOptions {
+            samples_per_pixel: 1,
+            ..Default::default()
+        },
+        margin: 0.0,
+    };
+    // A blue surface, so grey, red and yellow lines stand out from it.
+    let blue = |_: PolygonId, _: DVec3| Spectrum::new(0.05, 0.1, 1.0);
+    let (img, view) = polygon_image(&s, 0, &o, blue, &segs, &Control::none()).unwrap();
+    let shown = img.to_display(&SaveOptions::default()).unwrap();
+    let at = |q: DVec2| {
+        let p = view.to_pixel(q);
+        shown.pixel(p.x as u32, p.y as u32).unwrap()
+    };
+    let world = |x: f64, z: f64| f.to_local(DVec3::new(x, 0.0, z));
+    for z in [0.3, 1.0, 1.7] {
+        let d0 = at(world(0.5, z));
+        assert!(is_red(d0), "D0 at z = {z}: {d0:?}");
+        let d1 = at(world(1.5, z));
+        assert!(
+            d1[0] > 0.99 && d1[1] > 0.99 && d1[2] < 0.01,
+            "D1 at z = {z}: {d1:?}"
+        );
+    }
+    // An ordinary interior edge well away from both lines and the outline:
+    // thin grey.
+    let px_per_unit = 128.0 / 2.0;
+    let q = plain
+        .iter()
+        .copied()
+        .find(|&q| {
+            let w = f.to_world(q);
+            let clear = 4.0 / px_per_unit;
+            (w.x - 0.5).abs() > clear
+                && (w.x - 1.5).abs() > clear
+                && w.x > clear
+                && w.x < 2.0 - clear
+                && w.z > clear
+                && w.z < 2.0 - clear
+        })
+        .expect("an interior mesh edge away from the lines");
+    let g = at(q);
+    assert!(
+        (g[0] - 0.35).abs() < 1e-6 && g[0] == g[1] && g[1] == g[2],
+        "mesh edge at {q:?}: {g:?}"
+    );
+    // Away from every edge the surface shows through, blue.
+    let mut away = None;
+    'search: for j in 1..16 {
+        for i in 1..16 {
+            let q = world(f64::from(i) / 8.0, f64::from(j) / 8.0);
+            let p = view.to_pixel(q);
+            if img.overlay_pixel(p.x as u32, p.y as u32).unwrap()[3] == 0.0 {
+                away = Some(q);
+                break 'search;
+            }
+        }
+    }
+    let b = at(away.expect("a pixel without overlay"));
+    assert!(b[2] > b[1] && b[1] > b[0], "{b:?}");
+}
