@@ -108,26 +108,45 @@ pub fn visible_form_factor(
     let h_hi = dx * (1.0 - 1e-12);
 
     let mut visible_part = VisiblePart::new(&source.outline.points, SLIVER * source.area);
+    // Every constraint as f(p) = m · (p − q) − offset ≥ 0: the slab first
+    // (it rejects most candidates: everything behind x or beyond the
+    // source), then the cone's sides.
+    let mut cons: Vec<(DVec3, DVec3, f64)> = Vec::with_capacity(planes.len() + 2);
+    cons.push((frame.n, frame.origin, h_lo));
+    cons.push((-frame.n, frame.origin, -h_hi));
+    cons.extend(planes.iter().map(|&m| (m, x, 0.0)));
+    let f = |c: &(DVec3, DVec3, f64), p: DVec3| c.0.dot(p - c.1) - c.2;
     let mut shadows: Vec<Shadow> = Vec::with_capacity(occluders.len());
     let mut poly: Vec<DVec3> = Vec::with_capacity(16);
     let mut tmp: Vec<DVec3> = Vec::with_capacity(16);
-    for occ in occluders {
+    'occluders: for occ in occluders {
         if occ.len() < 3 {
             continue;
         }
+        // Classify first, without copying: a candidate wholly outside one
+        // constraint is dropped, and only the constraints it straddles
+        // clip it (clipping keeps the vertices inside the others, as every
+        // new vertex lies between two old ones).
+        let mut straddles = 0u64;
+        for (j, c) in cons.iter().enumerate() {
+            let outside = occ.iter().filter(|&&p| f(c, p) < 0.0).count();
+            if outside == occ.len() {
+                continue 'occluders;
+            }
+            if outside > 0 && j < 63 {
+                straddles |= 1 << j;
+            }
+        }
         poly.clear();
         poly.extend_from_slice(occ);
-        // The slab first (cheap rejection of everything behind or beyond).
-        clip_by(&mut poly, &mut tmp, |p| frame.height(p) - h_lo);
-        clip_by(&mut poly, &mut tmp, |p| h_hi - frame.height(p));
-        for m in &planes {
-            if poly.len() < 3 {
-                break;
+        for (j, c) in cons.iter().enumerate() {
+            // (Past 63 constraints, clip unconditionally.)
+            if j >= 63 || straddles & (1 << j) != 0 {
+                clip_by(&mut poly, &mut tmp, |p| f(c, p));
+                if poly.len() < 3 {
+                    continue 'occluders;
+                }
             }
-            clip_by(&mut poly, &mut tmp, |p| m.dot(p - x));
-        }
-        if poly.len() < 3 {
-            continue;
         }
         let mut ring: Vec<DVec2> = poly
             .iter()
