@@ -226,6 +226,119 @@ fn two_overlapping_occluders_use_their_union() {
 }
 
 #[test]
+fn abutting_tiles_and_box_faces_share_edges_exactly() {
+    // The case that stalled the i_overlay version: shadows of adjacent
+    // faces share edges up to rounding. A 6 × 5 grid of tiles at z = 1
+    // (each edge shared with a neighbour) covers [-0.3, 0.3] × [-0.25,
+    // 0.25], projected ×2 onto the source at z = 2.
+    let c = 2.0;
+    let src = source_polygon(&ceiling_rect(-1.0, 1.0, -1.0, 1.0, c));
+    let mut tiles = Vec::new();
+    for i in 0..6 {
+        for j in 0..5 {
+            let x = -0.3 + 0.1 * f64::from(i);
+            let y = -0.25 + 0.1 * f64::from(j);
+            tiles.push(ceiling_rect(x, x + 0.1, y, y + 0.1, 1.0));
+        }
+    }
+    let refs: Vec<&[DVec3]> = tiles.iter().map(Vec::as_slice).collect();
+    let t = std::time::Instant::now();
+    let f = visible_form_factor(DVec3::ZERO, DVec3::Z, &src, &refs);
+    let exact = howell_rect(-1.0, 1.0, -1.0, 1.0, c) - howell_rect(-0.6, 0.6, -0.5, 0.5, c);
+    assert!(
+        (f.visible - exact).abs() < 1e-10,
+        "{} vs {exact}",
+        f.visible
+    );
+    assert_eq!(f.blocking, 30);
+    // A closed box around the shaft's middle (six faces, every edge
+    // shared, the side faces seen edge-on): only its cross-section counts.
+    let (lo, hi) = (DVec3::new(-0.2, -0.1, 0.5), DVec3::new(0.2, 0.15, 1.0));
+    let q = |x: usize, y: usize, z: usize| {
+        DVec3::new([lo.x, hi.x][x], [lo.y, hi.y][y], [lo.z, hi.z][z])
+    };
+    let faces: Vec<Vec<DVec3>> = vec![
+        vec![q(0, 0, 0), q(1, 0, 0), q(1, 1, 0), q(0, 1, 0)],
+        vec![q(0, 0, 1), q(0, 1, 1), q(1, 1, 1), q(1, 0, 1)],
+        vec![q(0, 0, 0), q(0, 1, 0), q(0, 1, 1), q(0, 0, 1)],
+        vec![q(1, 0, 0), q(1, 0, 1), q(1, 1, 1), q(1, 1, 0)],
+        vec![q(0, 0, 0), q(0, 0, 1), q(1, 0, 1), q(1, 0, 0)],
+        vec![q(0, 1, 0), q(1, 1, 0), q(1, 1, 1), q(0, 1, 1)],
+    ];
+    let refs: Vec<&[DVec3]> = faces.iter().map(Vec::as_slice).collect();
+    let g = visible_form_factor(DVec3::ZERO, DVec3::Z, &src, &refs);
+    // The box contains the axis above the origin, so its silhouette on
+    // z = 2 is its nearest (bottom) face ×4; every other face's shadow lies
+    // inside that one.
+    let bottom = (lo.x * 4.0, hi.x * 4.0, lo.y * 4.0, hi.y * 4.0);
+    let top = (lo.x * 2.0, hi.x * 2.0, lo.y * 2.0, hi.y * 2.0);
+    assert!(bottom.0 <= top.0 && top.1 <= bottom.1 && bottom.2 <= top.2 && top.3 <= bottom.3);
+    let exact = howell_rect(-1.0, 1.0, -1.0, 1.0, c)
+        - howell_rect(bottom.0, bottom.1, bottom.2, bottom.3, c);
+    assert!(
+        (g.visible - exact).abs() < 1e-10,
+        "{} vs {exact}",
+        g.visible
+    );
+    assert!(t.elapsed().as_secs_f64() < 1.0, "{:?}", t.elapsed());
+}
+
+#[test]
+fn random_rectangles_match_inclusion_exclusion() {
+    // Up to three axis-aligned occluders at random heights: their shadows
+    // are axis-aligned rectangles, and so are all their intersections, so
+    // the covered form factor is exact by inclusion–exclusion of Howell
+    // rectangles.
+    let c = 2.0;
+    let src = source_polygon(&ceiling_rect(-1.0, 1.0, -1.0, 1.0, c));
+    let mut rng = Lcg(0x5eed);
+    for case in 0..300 {
+        let k = 1 + case % 3;
+        let mut occs = Vec::new();
+        let mut shadows = Vec::new();
+        for _ in 0..k {
+            let z = rng.range(0.3, 1.8);
+            let (x0, y0) = (rng.range(-1.3, 0.9), rng.range(-1.3, 0.9));
+            let (w, h) = (rng.range(0.02, 1.0), rng.range(0.02, 1.0));
+            // Shadow on z = c, clipped to the source.
+            let sx = |v: f64| (v * c / z).clamp(-1.0, 1.0);
+            let r = [sx(x0), sx(x0 + w), sx(y0), sx(y0 + h)];
+            occs.push(ceiling_rect(x0, x0 + w, y0, y0 + h, z));
+            shadows.push(r);
+        }
+        let mut covered = 0.0;
+        for mask in 1u32..(1 << k) {
+            let mut r = [-1.0f64, 1.0, -1.0, 1.0];
+            for (i, s) in shadows.iter().enumerate() {
+                if mask & (1 << i) != 0 {
+                    r = [
+                        r[0].max(s[0]),
+                        r[1].min(s[1]),
+                        r[2].max(s[2]),
+                        r[3].min(s[3]),
+                    ];
+                }
+            }
+            let sign = if mask.count_ones() % 2 == 1 {
+                1.0
+            } else {
+                -1.0
+            };
+            covered += sign * howell_rect(r[0], r[1], r[2], r[3], c);
+        }
+        let exact = howell_rect(-1.0, 1.0, -1.0, 1.0, c) - covered;
+        let refs: Vec<&[DVec3]> = occs.iter().map(Vec::as_slice).collect();
+        let x = DVec3::ZERO;
+        let f = visible_form_factor(x, DVec3::Z, &src, &refs);
+        assert!(
+            (f.visible - exact).abs() < 1e-10,
+            "case {case}: {} vs {exact}",
+            f.visible
+        );
+    }
+}
+
+#[test]
 fn occluder_partly_behind_the_point() {
     // A wall in the plane x = 0.5 reaching from below the point (z = -1) to
     // z = 1.5: seen from the origin it projects onto x' = 1/z ≥ 2/3 of the
