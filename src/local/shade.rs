@@ -228,14 +228,18 @@ impl<'a> Shader<'a> {
             // exact visible form factor is the unoccluded one, with no
             // shaft query of our own (most of method C's links).
             let tree = self.tree(l.source.polygon)?;
-            let outline = tree.world_outline(l.source.node);
+            let outline = self
+                .outlines
+                .get(l.source.polygon)?
+                .get(l.source.node as usize)?;
             self.counters.visibility.fetch_add(1, Ordering::Relaxed);
-            let f = point_polygon(x, n, &outline, tree.frame.n);
+            let f = point_polygon(x, n, outline, tree.frame.n);
             return Some(Transfer {
                 fv: f,
                 f,
                 v: 1.0,
                 exact: true,
+                averaged: false,
             });
         }
         if exact {
