@@ -9,6 +9,10 @@ use crate::scene::{Polygon, PolygonId, Scene, Spectrum};
 use crate::trace::Tracer;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+/// Relative distance (of the way to the centroid) by which Shade moves a
+/// point lying on its polygon's outline inside, see `Shader::off_outline`.
+const OUTLINE_NUDGE: f64 = 1e-6;
+
 /// How Shade evaluates a point (paper §6).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub enum Method {
@@ -104,6 +108,34 @@ impl<'a> Shader<'a> {
         1e-9 * tree.nodes[0].region.size()
     }
 
+    /// `q`, or, when it lies on the polygon's outline, `q` moved a relative
+    /// [`OUTLINE_NUDGE`] of the way towards the centroid.
+    ///
+    /// A point on a shared edge (floor meets wall) lies in the neighbour's
+    /// plane, where the point form factor to it is 0 (the polygon is seen
+    /// edge-on) although its limit from inside is not (1/2 for a wall along
+    /// a long edge). Shading the limit keeps the boundary nodes of the mesh,
+    /// and the elements interpolated from them, from losing the light of
+    /// every neighbour they touch.
+    fn off_outline(tree: &Tree, q: DVec2) -> DVec2 {
+        let outline = &tree.nodes[0].region;
+        let pts = &outline.points;
+        let tol = Self::tol(tree);
+        let on = (0..pts.len()).any(|i| {
+            let (a, b) = (pts[i], pts[(i + 1) % pts.len()]);
+            let len = (b - a).length();
+            len > 0.0 && ((b - a).perp_dot(q - a) / len).abs() <= tol && {
+                let t = (q - a).dot(b - a) / (len * len);
+                (-1e-9..=1.0 + 1e-9).contains(&t)
+            }
+        });
+        if on {
+            q + (outline.centroid() - q) * OUTLINE_NUDGE
+        } else {
+            q
+        }
+    }
+
     /// B(x) at the local point `q` of polygon `id`: E + ρ Σ over the links on
     /// the root → leaf path (both children averaged on a shared boundary).
     /// Zero for an unknown id.
@@ -116,6 +148,7 @@ impl<'a> Shader<'a> {
         if self.method == Method::A {
             return self.global.radiosity_local(id, q).unwrap_or(Spectrum::ZERO);
         }
+        let q = Self::off_outline(tree, q);
         let x = tree.frame.to_world(q);
         let n = tree.frame.n;
         let mut sum = self.gather(tree, 0, q, x, n);
@@ -237,6 +270,7 @@ impl<'a> Shader<'a> {
         let Some(tree) = self.tree(id) else {
             return Spectrum::ZERO;
         };
+        let q = Self::off_outline(tree, q);
         let x = tree.frame.to_world(q);
         let n = tree.frame.n;
         let rho = self.global.reflectance[id];

@@ -1128,4 +1128,49 @@ mod pass {
         assert!(d0_edges > 8, "D0 edges {d0_edges}");
         assert_eq!(jumps, d0_edges, "every D0 edge should carry a jump");
     }
+
+    /// Closed-cube furnace shaded by the local pass: every face emits E = 1
+    /// and reflects ρ = 0.5, so B = E/(1 − ρ) = 2 everywhere, at every P2
+    /// node and in particular on the cube's edges and corners. A node on an
+    /// edge lies in the neighbouring face's plane, where the point form
+    /// factor to that face is 0; Shade must take its limit from inside
+    /// (before the fix the corner nodes read 1.25 and the node mean 1.86).
+    #[test]
+    fn closed_cube_furnace_is_exact_at_every_node() {
+        let mut s = Scene::new();
+        let m = Material {
+            reflectance: Spectrum::splat(0.5),
+            emission: Spectrum::splat(1.0),
+        };
+        s.add_room(DVec3::ZERO, DVec3::ONE, m).expect("room");
+        let t = Tracer::new(&s);
+        let g = global_pass(
+            &s,
+            &t,
+            None,
+            &GlobalOptions::with_accuracy(Accuracy::Medium),
+            &Control::default(),
+        )
+        .expect("global pass");
+        for method in [Method::B, Method::C, Method::D] {
+            let l = local_pass(&s, &t, &g, None, &opts(method), &Control::default())
+                .expect("local pass");
+            let (mut worst, mut sum, mut count) = (0.0f64, 0.0, 0usize);
+            for id in 0..6 {
+                for tri in l.triangles(id) {
+                    for v in tri.values {
+                        for c in 0..3 {
+                            worst = worst.max((v[c] - 2.0).abs());
+                            sum += v[c];
+                            count += 1;
+                        }
+                    }
+                }
+            }
+            let mean = sum / count as f64;
+            eprintln!("furnace {method:?}: worst node error {worst:.2e}, mean {mean:.6}");
+            assert!(worst < 1e-3, "{method:?}: worst node error {worst}");
+            assert!((mean - 2.0).abs() < 1e-4, "{method:?}: node mean {mean}");
+        }
+    }
 }
