@@ -13,6 +13,11 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 /// point lying on its polygon's outline inside, see `Shader::off_outline`.
 const OUTLINE_NUDGE: f64 = 1e-6;
 
+/// Secondary sources (links with stored visibility) are descended while a
+/// part's radiosity spread, weighted by its point form factor and the
+/// receiver's reflectance, exceeds this fraction of the global pass's ε.
+const SOURCE_DESCENT: f64 = 0.05;
+
 /// How Shade evaluates a point (paper §6).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub enum Method {
@@ -180,8 +185,12 @@ impl<'a> Shader<'a> {
                 Method::D => self.is_primary(l.source.polygon),
                 _ => false,
             };
-            if let Some(t) = self.transfer(l, x, n, exact) {
-                s += self.source_radiosity(l.source) * t.fv;
+            if exact {
+                if let Some(t) = self.transfer(l, x, n, true) {
+                    s += self.source_radiosity(l.source) * t.fv;
+                }
+            } else {
+                s += self.stored_visibility_term(l, x, n);
             }
         }
         if let (Some([a, b]), Some(cut)) = (node.children, node.cut) {
@@ -196,6 +205,52 @@ impl<'a> Shader<'a> {
             };
         }
         s
+    }
+
+    /// Σ F(x, S')·V·B_S' for a link with its stored visibility V, over the
+    /// parts S' of the source node: the source is descended while its
+    /// leaves' radiosity varies enough, seen from `x`, to matter (ρ F
+    /// (B_max − B_min) above [`SOURCE_DESCENT`] × ε).
+    ///
+    /// The point form factors of the parts add up to the node's, so this is
+    /// the node's F·V·B when the source is uniform; when it is not, it
+    /// weights each part's radiosity by how much of it `x` sees. That
+    /// matters next to a shared edge, where the adjacent source's near part
+    /// carries half of `x`'s form factor but a coarse node average would
+    /// credit it with the radiosity of the source's far side (a sun patch
+    /// across the floor lighting the foot of a wall).
+    fn stored_visibility_term(&self, l: &Link, x: DVec3, n: DVec3) -> Spectrum {
+        let Some(tree) = self.tree(l.source.polygon) else {
+            return Spectrum::ZERO;
+        };
+        let rho = self
+            .global
+            .reflectance
+            .get(l.receiver.polygon)
+            .map_or(1.0, |r| r.max_channel());
+        let threshold = SOURCE_DESCENT * self.global.epsilon;
+        let mut sum = Spectrum::ZERO;
+        let mut stack = vec![l.source.node];
+        while let Some(i) = stack.pop() {
+            let Some(node) = tree.nodes.get(i as usize) else {
+                continue;
+            };
+            let outline = tree.world_outline(i);
+            self.counters.form_factors.fetch_add(1, Ordering::Relaxed);
+            let f = point_polygon(x, n, &outline, tree.frame.n);
+            if f <= 0.0 {
+                continue;
+            }
+            let spread = (node.b_max - node.b_min).max_channel();
+            match node.children {
+                Some([a, b]) if rho * f * spread > threshold => {
+                    stack.push(b);
+                    stack.push(a);
+                }
+                _ => sum += node.radiosity * (f * l.v),
+            }
+        }
+        sum
     }
 
     fn is_primary(&self, p: PolygonId) -> bool {

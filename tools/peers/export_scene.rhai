@@ -6,7 +6,8 @@
 //
 // SCENE: "simple" (one emitter over a floor), "cornell", "gallery".
 // SIZE: image width = height in pixels (256). SAMPLES: penumbra samples/pixel (4).
-// ACCURACY: the global pass accuracy, "low"/"medium"/"high" (default "medium").
+// ACCURACY: the global pass accuracy, "low"/"medium"/"high" (default "medium"),
+// or a number: the global pass tolerance (with medium's min_area), e.g. 0.03.
 import "scenes" as scenes;
 
 let which = if ARGS.len() > 0 { ARGS[0] } else { "cornell" };
@@ -56,7 +57,12 @@ let t = timestamp();
 let d = discontinuities(s, #{ sources: "emitters" });
 let t_disc = t.elapsed;
 t = timestamp();
-let g = global_pass(s, #{ accuracy: accuracy, discontinuities: d });
+let gopts = if ["low", "medium", "high"].contains(accuracy) {
+    #{ accuracy: accuracy, discontinuities: d }
+} else {
+    #{ tolerance: parse_float(accuracy), discontinuities: d }
+};
+let g = global_pass(s, gopts);
 let t_global = t.elapsed;
 t = timestamp();
 let m = local_pass(g, #{ method: "D" });
