@@ -1134,7 +1134,7 @@ mod pass {
     /// node and in particular on the cube's edges and corners. A node on an
     /// edge lies in the neighbouring face's plane, where the point form
     /// factor to that face is 0; Shade must take its limit from inside
-    /// (before the fix the corner nodes read 1.25 and the node mean 1.86).
+    /// (without it the worst node reads 1.25 and the test fails).
     #[test]
     fn closed_cube_furnace_is_exact_at_every_node() {
         let mut s = Scene::new();
