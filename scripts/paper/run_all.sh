@@ -1,18 +1,19 @@
 #!/bin/sh
 # Runs every paper-reproduction script; outputs go to out/paper/ and the
-# printed tables to out/paper/<log>.log. Run from the repository root:
+# printed tables to out/paper/<log>.log, then everything is copied into
+# docs/results/ (the images, CSVs and logs docs/results.md shows). Run from
+# the repository root:
 #   sh scripts/paper/run_all.sh
-#   METHODS_FIG7="A B C D" FIG8_METHOD=D HDMR_METHOD=D sh scripts/paper/run_all.sh
-# (methods C and D did not finish on the exhibit room in this build, hence
-# the B defaults; SKIP_BUILD=1 uses the existing binary.)
+#   METHODS_FIG7="A B" FIG8_METHOD=B HDMR_METHOD=B sh scripts/paper/run_all.sh
+# (SKIP_BUILD=1 uses the existing binary; NO_COPY=1 leaves docs/ alone.)
 set -e
 cd "$(dirname "$0")/../.."
 [ -n "$SKIP_BUILD" ] || cargo build --release
 P=target/release/penumbra
 mkdir -p out/paper
-METHODS_FIG7=${METHODS_FIG7:-"A B"}
-HDMR_METHOD=${HDMR_METHOD:-B}
-FIG8_METHOD=${FIG8_METHOD:-B}
+METHODS_FIG7=${METHODS_FIG7:-"A B C D"}
+HDMR_METHOD=${HDMR_METHOD:-D}
+FIG8_METHOD=${FIG8_METHOD:-D}
 # run LOG SCRIPT [ARGS...]
 run() {
     log=$1; name=$2; shift 2
@@ -29,3 +30,10 @@ run fig3_convergence_wall fig3_convergence wall
 run fig6_fig7_exhibit fig6_fig7_exhibit $METHODS_FIG7
 run fig8_meshing fig8_meshing "$FIG8_METHOD"
 run fig9_table3 fig9_table3 "$HDMR_METHOD"
+if [ -z "$NO_COPY" ]; then
+    mkdir -p docs/results
+    cp out/paper/*.log docs/results/
+    for d in fig3 fig3_floating fig3_wall fig4 fig6_fig7 fig8 fig9; do
+        [ -d "out/paper/$d" ] && mkdir -p "docs/results/$d" && cp -r "out/paper/$d/." "docs/results/$d/"
+    done
+fi

@@ -11,7 +11,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// Relative distance (of the way to the centroid) by which Shade moves a
 /// point lying on its polygon's outline inside, see `Shader::off_outline`.
-const OUTLINE_NUDGE: f64 = 1e-6;
+const OUTLINE_NUDGE: f64 = 1e-12;
 
 /// Secondary sources (links with stored visibility) are descended while a
 /// part's radiosity spread, weighted by its point form factor and the
@@ -260,15 +260,28 @@ impl<'a> Shader<'a> {
             .get(l.receiver.polygon)
             .map_or(1.0, |r| r.max_channel());
         let threshold = SOURCE_DESCENT * self.global.epsilon;
+        // A smooth link (see [`SMOOTH_FRACTION`]) from a source too uniform
+        // to be descended even at the largest factor it can have: the
+        // stored average, no point factor.
+        if let Some(node) = tree.nodes.get(l.source.node as usize)
+            && self.smooth(l)
+            && rho * l.f_max * (node.b_max - node.b_min).max_channel() <= threshold
+        {
+            return node.radiosity * (l.f * l.v);
+        }
+        let Some(outlines) = self.outlines.get(l.source.polygon) else {
+            return Spectrum::ZERO;
+        };
         let mut sum = Spectrum::ZERO;
         let mut stack = vec![l.source.node];
         while let Some(i) = stack.pop() {
-            let Some(node) = tree.nodes.get(i as usize) else {
+            let (Some(node), Some(outline)) =
+                (tree.nodes.get(i as usize), outlines.get(i as usize))
+            else {
                 continue;
             };
-            let outline = tree.world_outline(i);
             self.counters.form_factors.fetch_add(1, Ordering::Relaxed);
-            let f = point_polygon(x, n, &outline, tree.frame.n);
+            let f = point_polygon(x, n, outline, tree.frame.n);
             if f <= 0.0 {
                 continue;
             }
