@@ -2,10 +2,13 @@
 //! acceptance harness.
 
 mod disc;
+mod energy;
 mod global;
 mod local;
 mod obj;
 mod reliability;
+mod scenes;
+mod soak;
 mod render;
 mod scripts;
 mod trace;

@@ -1122,3 +1122,229 @@ mod fuzz_like {
         }
     }
 }
+
+// ---------------------------------------------------------------------------
+// 7. Form factors (issue 8 item 3): in [0, 1] and reciprocal.
+
+mod form_factors {
+    use penumbra::formfactor::{node_to_node, point_polygon};
+    use penumbra::geom::DVec3;
+    use proptest::prelude::*;
+
+    /// A planar convex polygon: a triangle or parallelogram with a random
+    /// centre, orientation and size, counter-clockwise about the returned
+    /// normal.
+    fn polygon() -> impl Strategy<Value = (Vec<DVec3>, DVec3)> {
+        (
+            prop::array::uniform3(-2.0f64..2.0),
+            prop::array::uniform3(-1.0f64..1.0),
+            prop::array::uniform3(-1.0f64..1.0),
+            0.05f64..1.5,
+            0.05f64..1.5,
+            any::<bool>(),
+        )
+            .prop_filter_map("degenerate", |(c, a, b, s, t, tri)| {
+                let (c, a, b) = (DVec3::from(c), DVec3::from(a), DVec3::from(b));
+                let n = a.cross(b);
+                if n.length() < 0.1 * a.length() * b.length() || a.length() < 0.1 || b.length() < 0.1
+                {
+                    return None;
+                }
+                let (u, v) = (a.normalize() * s, b.normalize() * t);
+                let pts = if tri {
+                    vec![c, c + u, c + v]
+                } else {
+                    vec![c - 0.5 * (u + v), c + 0.5 * (u - v), c + 0.5 * (u + v), c - 0.5 * (u - v)]
+                };
+                Some((pts, n.normalize()))
+            })
+    }
+
+    fn area(p: &[DVec3], n: DVec3) -> f64 {
+        (1..p.len() - 1)
+            .map(|i| 0.5 * (p[i] - p[0]).cross(p[i + 1] - p[0]).dot(n))
+            .sum()
+    }
+
+    fn centre(p: &[DVec3]) -> (DVec3, f64) {
+        let c = p.iter().copied().sum::<DVec3>() / p.len() as f64;
+        (c, p.iter().map(|&q| (q - c).length()).fold(0.0, f64::max))
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 500, failure_persistence: None, ..ProptestConfig::default() })]
+
+        /// Point factors from any point with any normal lie in [0, 1], and
+        /// node-to-node averages of separated polygons in [0, 1] with
+        /// A_r F_rs = A_s F_sr (both directions integrated independently).
+        #[test]
+        fn form_factors_are_in_unit_range_and_reciprocal(
+            (r, rn) in polygon(),
+            (s, sn) in polygon(),
+            x in prop::array::uniform3(-3.0f64..3.0),
+            xn in prop::array::uniform3(-1.0f64..1.0),
+        ) {
+            let xn = DVec3::from(xn);
+            prop_assume!(xn.length() > 0.1);
+            let f = point_polygon(DVec3::from(x), xn.normalize(), &s, sn);
+            prop_assert!((0.0..=1.0).contains(&f), "point factor {f}");
+            // Separated (bounding spheres apart), so the integrands are
+            // smooth and the adaptive quadrature meets its tolerance.
+            let ((cr, rr), (cs, rs)) = (centre(&r), centre(&s));
+            prop_assume!((cr - cs).length() > 1.05 * (rr + rs));
+            let frs = node_to_node(&r, rn, &s, sn);
+            let fsr = node_to_node(&s, sn, &r, rn);
+            for e in [frs, fsr] {
+                prop_assert!((0.0..=1.0).contains(&e.f), "{e:?}");
+                prop_assert!(e.f_min <= e.f + 1e-12 && e.f <= e.f_max + 1e-12, "{e:?}");
+            }
+            let (ar, as_) = (area(&r, rn), area(&s, sn));
+            let (p, q) = (ar * frs.f, as_ * fsr.f);
+            prop_assert!(
+                // The quadrature's own tolerance on each average F is
+                // 1e-5 + 2e-4 F (formfactor.rs), with a safety factor.
+                (p - q).abs() <= 3.0 * (ar * (1e-5 + 2e-4 * frs.f) + as_ * (1e-5 + 2e-4 * fsr.f)),
+                "A_r F_rs = {p}, A_s F_sr = {q} (F_rs {}, F_sr {})", frs.f, fsr.f
+            );
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------
+// 8. Cancellation of the other long stages (discontinuities, local pass,
+// render) within a second, and a REPL session that survives a cancelled
+// stage.
+
+/// Runs `stage` with a control cancelled after `delay`; checks it finished
+/// after the flag, within a second of it, and that `cancelled` says the
+/// result is a cancellation.
+fn check_cancels<T>(
+    what: &str,
+    delay: Duration,
+    stage: impl FnOnce(&Control) -> T,
+    cancelled: impl FnOnce(&T) -> bool,
+) {
+    let control = Control::none();
+    let flagged = cancel_after(&control, delay);
+    let started = Instant::now();
+    let r = stage(&control);
+    let done = Instant::now();
+    let flagged = flagged.join().unwrap();
+    assert!(
+        done >= flagged,
+        "{what} finished in {:?}, before the cancellation: make the test harder",
+        done - started
+    );
+    assert!(cancelled(&r), "{what} did not report a cancellation");
+    eprintln!("{what}: stopped {:?} after the flag", done - flagged);
+    assert!(
+        done - flagged < Duration::from_secs(1),
+        "{what} stopped {:?} after the flag",
+        done - flagged
+    );
+}
+
+#[test]
+fn cancelling_discontinuities_returns_within_a_second() {
+    use penumbra::disc::{DiscontinuityError, DiscontinuityOptions, locate};
+    let scene = penumbra::scene::library::gallery().unwrap();
+    let tracer = penumbra::trace::Tracer::new(&scene);
+    check_cancels(
+        "discontinuities",
+        Duration::from_millis(200),
+        |c| locate(&scene, &tracer, &DiscontinuityOptions::default(), c),
+        |r| matches!(r, Err(DiscontinuityError::Cancelled(_))),
+    );
+}
+
+/// The exhibit room's discontinuities and a low-accuracy global pass.
+fn exhibit_solution() -> (
+    penumbra::scene::Scene,
+    penumbra::trace::Tracer,
+    penumbra::disc::DiscontinuitySet,
+    penumbra::global::GlobalSolution,
+) {
+    use penumbra::disc::{DiscontinuityOptions, locate};
+    use penumbra::global::{Accuracy, GlobalOptions, global_pass};
+    let scene = penumbra::scene::library::exhibit_room().unwrap();
+    let tracer = penumbra::trace::Tracer::new(&scene);
+    let none = Control::none();
+    let d = locate(&scene, &tracer, &DiscontinuityOptions::default(), &none).unwrap();
+    let g = global_pass(
+        &scene,
+        &tracer,
+        Some(&d),
+        &GlobalOptions::with_accuracy(Accuracy::Low),
+        &none,
+    )
+    .unwrap();
+    (scene, tracer, d, g)
+}
+
+#[test]
+fn cancelling_a_local_pass_returns_within_a_second() {
+    use penumbra::local::{LocalError, LocalOptions, local_pass};
+    let (scene, tracer, d, g) = exhibit_solution();
+    let lopts = LocalOptions::default();
+    check_cancels(
+        "local pass",
+        Duration::from_millis(300),
+        |c| local_pass(&scene, &tracer, &g, Some(&d), &lopts, c),
+        |r| matches!(r, Err(LocalError::Cancelled(_))),
+    );
+}
+
+#[test]
+fn cancelling_a_render_returns_within_a_second() {
+    use penumbra::render::{Camera, RenderError, RenderOptions, render};
+    let (scene, tracer, _, g) = exhibit_solution();
+    let b = scene.bounds();
+    let centre = 0.5 * (b.min + b.max);
+    let cam = Camera::new(
+        centre + DVec3::new(0.3, 0.2, 0.1),
+        centre,
+        DVec3::Y,
+        90.0,
+        2000,
+        2000,
+    )
+    .unwrap();
+    let opts = RenderOptions {
+        samples_per_pixel: 64,
+        ..RenderOptions::default()
+    };
+    check_cancels(
+        "render",
+        Duration::from_millis(200),
+        |c| {
+            render(&tracer, &scene, &cam, &opts, |id, x| {
+                g.radiosity(id, x).unwrap_or_default()
+            }, c)
+        },
+        |r| matches!(r, Err(RenderError::Cancelled(_))),
+    );
+}
+
+/// Ctrl-C during a long stage in the REPL: back within a second with the
+/// session's variables intact.
+#[test]
+fn a_cancelled_stage_in_the_repl_keeps_the_session() {
+    use penumbra::script::repl::{Outcome, Session};
+    let sb = Sandbox::new();
+    let (settings, _) = sb.settings(Limits::default());
+    let ctx = ScriptContext::for_dir(&sb.work(), settings).unwrap();
+    let mut session = Session::new(ctx.clone());
+    assert!(matches!(
+        session.eval("let s = scene_library(\"gallery\"); let keep = 42;"),
+        Outcome::Value(_) | Outcome::Nothing
+    ));
+    let control = ctx.control().clone();
+    let flagged = cancel_after(&control, Duration::from_millis(500));
+    let out = session.eval("let g = global_pass(s, #{ accuracy: \"high\" });");
+    let done = Instant::now();
+    let flagged = flagged.join().unwrap();
+    assert_eq!(out, Outcome::Cancelled);
+    assert!(done >= flagged && done - flagged < Duration::from_secs(1), "{:?}", done - flagged);
+    assert_eq!(session.eval("keep"), Outcome::Value("42".into()));
+    assert_eq!(session.eval("s.polygon_count()"), Outcome::Value("1741".into()));
+}

@@ -1,0 +1,424 @@
+//! Energy balance of global solutions on open scenes (issue 4 item 8):
+//! power emitted = power absorbed + power escaped, with the escaped power
+//! computed from the geometry alone, independently of the solver's links.
+//!
+//! The bookkeeping, per leaf of every polygon (area A, radiosity B,
+//! emission E, reflectance ρ > 0 in every channel):
+//! - emitted  = Σ E A;
+//! - absorbed = Σ (1 − ρ)/ρ · (B − E) A, since the irradiance of the leaf is
+//!   H = (B − E)/ρ and a fraction 1 − ρ of it is absorbed;
+//! - leaving  = Σ B A goes from the front of each leaf into its hemisphere,
+//!   where it reaches the front of another polygon (part of some H), the
+//!   back of one (polygons are one-sided: their backs absorb everything and
+//!   the solver never gathers there), or nothing at all (escaped).
+//!
+//! Summing B = E + ρH over the scene gives emitted = absorbed + back +
+//! escaped exactly; the solver meets it only as well as its form factors
+//! and visibility are consistent, which is what the tests measure.
+//!
+//! Two independent estimates of where the light goes:
+//! - [`escaped_to_opening`]: the exact point-to-polygon form factor to a
+//!   virtual polygon closing a convex open box, integrated over each leaf
+//!   (inside a convex box nothing occludes the opening);
+//! - [`trace_balance`]: stratified cosine-distributed rays from every
+//!   leaf, classified as escaped, landing on a back face, or on a front
+//!   face (any scene).
+
+use penumbra::control::Control;
+use penumbra::formfactor::{SplitMix64, point_polygon, polygon_mean, sample_convex, seed_from};
+use penumbra::geom::DVec3;
+use penumbra::global::{Accuracy, GlobalOptions, GlobalSolution, global_pass};
+use penumbra::scene::{Material, Scene, Spectrum};
+use penumbra::trace::Tracer;
+use rayon::prelude::*;
+use std::f64::consts::PI;
+
+/// Per-channel power figures (W) of one solution.
+#[derive(Clone, Debug, Default)]
+pub struct Balance {
+    /// Σ E A.
+    pub emitted: Spectrum,
+    /// Σ (1 − ρ)/ρ (B − E) A over front faces.
+    pub absorbed: Spectrum,
+    /// Σ B A: everything leaving the front faces.
+    pub leaving: Spectrum,
+    /// Σ H A = Σ (B − E)/ρ A: everything the solver says arrives at front
+    /// faces.
+    pub incident: Spectrum,
+    /// Power reaching back faces (traced; zero for the opening estimate).
+    pub back: Spectrum,
+    /// Power leaving the scene.
+    pub escaped: Spectrum,
+    /// Power reaching front faces by the tracer (a cross-check of Σ H A;
+    /// zero for the opening estimate).
+    pub front: Spectrum,
+    /// `front` per receiving polygon (traced only).
+    pub front_per_polygon: Vec<Spectrum>,
+    /// Σ H A per polygon.
+    pub incident_per_polygon: Vec<Spectrum>,
+}
+
+impl Balance {
+    /// Worst relative imbalance |absorbed + back + escaped − emitted| /
+    /// emitted over the channels that emit.
+    pub fn error(&self) -> f64 {
+        (0..3)
+            .filter(|&c| self.emitted[c] > 0.0)
+            .map(|c| {
+                (self.absorbed[c] + self.back[c] + self.escaped[c] - self.emitted[c]).abs()
+                    / self.emitted[c]
+            })
+            .fold(0.0, f64::max)
+    }
+}
+
+/// Emitted, absorbed and leaving power from the leaves of `g`.
+///
+/// Panics when a polygon has a zero reflectance channel: its irradiance
+/// cannot be recovered from B (give test emitters some reflectance).
+pub fn leaf_powers(scene: &Scene, g: &GlobalSolution) -> Balance {
+    let mut b = Balance {
+        incident_per_polygon: vec![Spectrum::ZERO; scene.polygons.len()],
+        front_per_polygon: vec![Spectrum::ZERO; scene.polygons.len()],
+        ..Balance::default()
+    };
+    for (id, p) in scene.polygons.iter().enumerate() {
+        let m = p.material;
+        assert!(
+            m.reflectance.min_channel() > 0.0,
+            "polygon {id}: reflectance {:?} has a zero channel",
+            m.reflectance
+        );
+        let tree = g.tree(id).expect("a tree per polygon");
+        for leaf in tree.leaves() {
+            let n = &tree.nodes[leaf as usize];
+            for c in 0..3 {
+                let (rho, e, bl) = (m.reflectance[c], m.emission[c], n.radiosity[c]);
+                b.emitted.0[c] += e * n.area;
+                b.absorbed.0[c] += (1.0 - rho) / rho * (bl - e) * n.area;
+                b.leaving.0[c] += bl * n.area;
+                b.incident.0[c] += (bl - e) / rho * n.area;
+                b.incident_per_polygon[id].0[c] += (bl - e) / rho * n.area;
+            }
+        }
+    }
+    b
+}
+
+/// Mean of `f` over the convex world polygon `points` (normal `n`): each
+/// fan triangle split `4^levels` times, each piece by [`polygon_mean`].
+fn fine_mean(points: &[DVec3], n: DVec3, levels: u32, f: &impl Fn(DVec3) -> f64) -> f64 {
+    fn tri(t: [DVec3; 3], n: DVec3, level: u32, f: &impl Fn(DVec3) -> f64) -> (f64, f64) {
+        let area = 0.5 * (t[1] - t[0]).cross(t[2] - t[0]).dot(n);
+        if level == 0 {
+            return (area * polygon_mean(&t, n, f), area);
+        }
+        let (a, b, c) = (
+            0.5 * (t[0] + t[1]),
+            0.5 * (t[1] + t[2]),
+            0.5 * (t[2] + t[0]),
+        );
+        [[t[0], a, c], [a, t[1], b], [c, b, t[2]], [b, c, a]]
+            .into_iter()
+            .map(|k| tri(k, n, level - 1, f))
+            .fold((0.0, 0.0), |s, x| (s.0 + x.0, s.1 + x.1))
+    }
+    let (mut acc, mut area) = (0.0, 0.0);
+    for i in 1..points.len().saturating_sub(1) {
+        let (s, a) = tri([points[0], points[i], points[i + 1]], n, levels, f);
+        acc += s;
+        area += a;
+    }
+    if area > 0.0 { acc / area } else { 0.0 }
+}
+
+/// The balance of a solution inside a convex open box: everything that
+/// leaves a leaf either reaches another face of the box from the front or
+/// passes the `opening` (a virtual polygon closing the box, counter-
+/// clockwise about its normal `opening_normal`, which points into the
+/// box). Escaped = Σ B A F(leaf → opening), F the exact point form factor
+/// averaged over the leaf.
+pub fn escaped_to_opening(
+    scene: &Scene,
+    g: &GlobalSolution,
+    opening: &[DVec3],
+    opening_normal: DVec3,
+) -> Balance {
+    let mut b = leaf_powers(scene, g);
+    let jobs: Vec<(usize, u32)> = (0..scene.polygons.len())
+        .flat_map(|id| g.tree(id).unwrap().leaves().map(move |l| (id, l)))
+        .collect();
+    let per_leaf: Vec<Spectrum> = jobs
+        .par_iter()
+        .map(|&(id, leaf)| {
+            let tree = g.tree(id).unwrap();
+            let node = &tree.nodes[leaf as usize];
+            let n = scene.polygons[id].normal();
+            let outline = tree.world_outline(leaf);
+            let f = fine_mean(&outline, n, 3, &|x| {
+                point_polygon(x, n, opening, opening_normal)
+            });
+            node.radiosity * (node.area * f)
+        })
+        .collect();
+    for s in per_leaf {
+        b.escaped += s;
+    }
+    b
+}
+
+/// Where the light leaving each leaf goes, by stratified cosine-weighted
+/// rays (about `rays` in all, shared by leaves in proportion to their
+/// power, at least 64 each): escaped, onto a back face or onto a front face.
+/// Deterministic (seeded per leaf, summed in leaf order).
+pub fn trace_balance(scene: &Scene, tracer: &Tracer, g: &GlobalSolution, rays: usize) -> Balance {
+    let mut b = leaf_powers(scene, g);
+    let jobs: Vec<(usize, u32, f64)> = (0..scene.polygons.len())
+        .flat_map(|id| {
+            let tree = g.tree(id).unwrap();
+            tree.leaves().map(move |l| {
+                let n = &tree.nodes[l as usize];
+                (id, l, n.radiosity.max_channel() * n.area)
+            })
+        })
+        .collect();
+    let total: f64 = jobs.iter().map(|j| j.2).sum();
+    let reach = 1e3 * scene.size();
+    let per_leaf: Vec<([Spectrum; 3], Vec<(usize, Spectrum)>)> = jobs
+        .par_iter()
+        .map(|&(id, leaf, power)| {
+            let tree = g.tree(id).unwrap();
+            let node = &tree.nodes[leaf as usize];
+            if power <= 0.0 {
+                return ([Spectrum::ZERO; 3], Vec::new());
+            }
+            let share = (rays as f64 * power / total).ceil() as usize;
+            let side = (share.max(64) as f64).sqrt().ceil() as usize;
+            let count = side * side;
+            let p = &scene.polygons[id];
+            let (u, v, n) = (p.frame.u, p.frame.v, p.frame.n);
+            let outline = tree.world_outline(leaf);
+            let mut rng = SplitMix64::new(seed_from(&[id as u64, u64::from(leaf)]));
+            // Positions stratum k, directions stratum perm[k].
+            let mut perm: Vec<usize> = (0..count).collect();
+            for i in (1..count).rev() {
+                let j = (rng.next_u64() % (i as u64 + 1)) as usize;
+                perm.swap(i, j);
+            }
+            let (mut esc, mut back, mut front) = (0usize, 0usize, 0usize);
+            let mut hits: Vec<(usize, usize)> = Vec::new();
+            for (k, &dk) in perm.iter().enumerate() {
+                let su = ((k / side) as f64 + rng.next_f64()) / side as f64;
+                let sv = ((k % side) as f64 + rng.next_f64()) / side as f64;
+                let x = sample_convex(&outline, su, sv);
+                let r1 = ((dk / side) as f64 + rng.next_f64()) / side as f64;
+                let r2 = ((dk % side) as f64 + rng.next_f64()) / side as f64;
+                let (r, phi) = (r1.sqrt(), 2.0 * PI * r2);
+                let dir = u * (r * phi.cos()) + v * (r * phi.sin()) + n * (1.0 - r1).sqrt();
+                match tracer.closest_hit(x, dir, reach, &[id]) {
+                    None => esc += 1,
+                    Some(h) if dir.dot(scene.polygons[h.polygon].normal()) < 0.0 => {
+                        front += 1;
+                        match hits.iter_mut().find(|e| e.0 == h.polygon) {
+                            Some(e) => e.1 += 1,
+                            None => hits.push((h.polygon, 1)),
+                        }
+                    }
+                    Some(_) => back += 1,
+                }
+            }
+            let w = node.area / count as f64;
+            let hits = hits
+                .into_iter()
+                .map(|(p, k)| (p, node.radiosity * (w * k as f64)))
+                .collect();
+            (
+                [
+                    node.radiosity * (w * esc as f64),
+                    node.radiosity * (w * back as f64),
+                    node.radiosity * (w * front as f64),
+                ],
+                hits,
+            )
+        })
+        .collect();
+    for ([e, k, f], hits) in per_leaf {
+        b.escaped += e;
+        b.back += k;
+        b.front += f;
+        for (p, power) in hits {
+            b.front_per_polygon[p] += power;
+        }
+    }
+    b
+}
+
+fn material(rho: f64, e: f64) -> Material {
+    Material {
+        reflectance: Spectrum::splat(rho),
+        emission: Spectrum::splat(e),
+    }
+}
+
+/// A 2 × 2 box 1 high without a lid: the floor is a 3 × 3 grid of tiles
+/// whose centre tile emits; walls facing inward. Returns the scene and the
+/// opening (the missing lid, facing down into the box).
+fn open_box() -> (Scene, [DVec3; 4]) {
+    let mut s = Scene::new();
+    let t = 2.0 / 3.0;
+    for i in 0..3 {
+        for j in 0..3 {
+            let m = if (i, j) == (1, 1) {
+                material(0.3, 10.0)
+            } else {
+                material(0.6, 0.0)
+            };
+            let o = DVec3::new(i as f64 * t, 0.0, j as f64 * t);
+            // Front = u × v = +y: u along z, v along x.
+            s.add_quad(o, DVec3::new(0.0, 0.0, t), DVec3::new(t, 0.0, 0.0), m)
+                .unwrap();
+        }
+    }
+    let h = DVec3::new(0.0, 1.0, 0.0);
+    let (x, z) = (DVec3::new(2.0, 0.0, 0.0), DVec3::new(0.0, 0.0, 2.0));
+    let walls = [
+        (DVec3::ZERO, h, z, 0.7),   // x = 0, facing +x
+        (x, z, h, 0.5),             // x = 2, facing −x
+        (DVec3::ZERO, x, h, 0.4),   // z = 0, facing +z
+        (z, h, x, 0.8),             // z = 2, facing −z
+    ];
+    for (o, u, v, rho) in walls {
+        let id = s.add_quad(o, u, v, material(rho, 0.0)).unwrap();
+        let inward = DVec3::new(1.0, 0.5, 1.0) - s.polygons[id].centroid;
+        assert!(s.polygons[id].normal().dot(inward) > 0.0);
+    }
+    // The lid, counter-clockwise about −y.
+    let opening = [h, h + x, h + x + z, h + z];
+    (s, opening)
+}
+
+fn solve(s: &Scene, tracer: &Tracer, accuracy: Accuracy) -> GlobalSolution {
+    let c = Control::none();
+    let d = penumbra::disc::locate(s, tracer, &Default::default(), &c).unwrap();
+    global_pass(s, tracer, Some(&d), &GlobalOptions::with_accuracy(accuracy), &c).unwrap()
+}
+
+/// Issue 4 item 8: power absorbed + escaped = power emitted within 0.5 %
+/// on an open box, escaped power by the exact form factor to the opening.
+#[test]
+fn open_box_absorbed_plus_escaped_equals_emitted() {
+    let (s, opening) = open_box();
+    let tracer = Tracer::new(&s);
+    let g = solve(&s, &tracer, Accuracy::Medium);
+    let exact = escaped_to_opening(&s, &g, &opening, -DVec3::Y);
+    let traced = trace_balance(&s, &tracer, &g, 400_000);
+    eprintln!(
+        "open box: {} leaves; emitted {:.5}, absorbed {:.5}, escaped (form factor) {:.5}, \
+         escaped (rays) {:.5}, back {:.2e}; error {:.2e} (form factor), {:.2e} (rays); \
+         front (rays) {:.5} vs Σ H A {:.5}",
+        g.stats.leaf_nodes,
+        exact.emitted[0],
+        exact.absorbed[0],
+        exact.escaped[0],
+        traced.escaped[0],
+        traced.back[0],
+        exact.error(),
+        traced.error(),
+        traced.front[0],
+        exact.incident[0],
+    );
+    // Light really escapes and really interreflects: the test means something.
+    assert!(exact.escaped[0] > 0.2 * exact.emitted[0], "{exact:?}");
+    assert!(exact.absorbed[0] > 0.2 * exact.emitted[0], "{exact:?}");
+    // Nothing reaches a back face inside the box; both estimates agree.
+    assert!(traced.back[0] < 1e-9 * exact.emitted[0], "{traced:?}");
+    assert!(
+        (traced.escaped[0] - exact.escaped[0]).abs() < 2e-3 * exact.emitted[0],
+        "rays {traced:?} vs form factor {exact:?}"
+    );
+    assert!(exact.error() < 0.005, "{exact:?}");
+}
+
+/// An open scene with occluders (a floor, a box, a pyramid and a lamp
+/// facing down), escaped and back-face power by the tracer.
+///
+/// At the presets the balance misses 0.5 %: 1.2e-3 at low (19 leaves),
+/// 7.2e-3 at medium (77), 8.2e-3 at high (141). The deficit is light the
+/// solver never delivers to the box's and pyramid's sides and to the
+/// lamp: they gather from large floor nodes, and a link multiplies the
+/// visible fraction of its source node by the node's *average* radiosity,
+/// while the part of the floor a face sees is brighter (faces towards the
+/// lamp: +x side 0.107 W gathered vs 0.136 W traced) or dimmer (faces away:
+/// −x side 0.023 vs 0.012) than that average. Each such link's error is
+/// below ε (relative to the brightest reflected radiosity), so the eq. 2
+/// oracle leaves it. With a finer tolerance the sides converge: 6.2e-3 at
+/// tolerance 0.1 (440 leaves), 1.4e-3 at 0.05 (1,856), 2.1e-3 at 0.02
+/// (10,458); what remains is the dim lamp's own gather from the bright spot
+/// below it (0.047 W vs 0.056 W, 1e-3 of the emitted power).
+#[test]
+fn open_scene_with_occluders_balances() {
+    let s = occluder_scene();
+    let tracer = Tracer::new(&s);
+    let c = Control::none();
+    let d = penumbra::disc::locate(&s, &tracer, &Default::default(), &c).unwrap();
+    let run = |opts: &GlobalOptions| {
+        let g = global_pass(&s, &tracer, Some(&d), opts, &c).unwrap();
+        let b = trace_balance(&s, &tracer, &g, 400_000);
+        eprintln!(
+            "open scene (tolerance {}): {} leaves; emitted {:.5}, absorbed {:.5}, escaped {:.5}, \
+             back {:.5}; error {:.2e}; front (rays) {:.5} vs Σ H A {:.5}",
+            opts.resolved_tolerance(),
+            g.stats.leaf_nodes,
+            b.emitted[0],
+            b.absorbed[0],
+            b.escaped[0],
+            b.back[0],
+            b.error(),
+            b.front[0],
+            b.incident[0],
+        );
+        b
+    };
+    // The preset: within 1 % (measured 7.2e-3, see above).
+    let b = run(&GlobalOptions::with_accuracy(Accuracy::Medium));
+    assert!(b.escaped[0] > 0.1 * b.emitted[0], "{b:?}");
+    assert!(b.error() < 0.01, "{b:?}");
+    // Refined until the side faces' links are fine: within 0.5 %.
+    let mut fine = GlobalOptions::with_accuracy(Accuracy::High);
+    fine.tolerance = Some(0.05);
+    let b = run(&fine);
+    assert!(b.error() < 0.005, "{b:?}");
+}
+
+fn occluder_scene() -> Scene {
+    let mut s = Scene::new();
+    s.add_quad(
+        DVec3::new(-2.0, 0.0, -2.0),
+        DVec3::new(0.0, 0.0, 4.0),
+        DVec3::new(4.0, 0.0, 0.0),
+        material(0.5, 0.0),
+    )
+    .unwrap();
+    s.add_box(
+        DVec3::new(-0.8, 0.0, -0.6),
+        DVec3::new(-0.1, 0.7, 0.3),
+        material(0.6, 0.0),
+    )
+    .unwrap();
+    let base = [
+        DVec3::new(0.3, 0.0, 0.2),
+        DVec3::new(1.2, 0.0, 0.5),
+        DVec3::new(0.6, 0.0, -0.7),
+    ];
+    s.add_pyramid(&base, DVec3::new(0.7, 1.0, 0.0), material(0.4, 0.0))
+        .unwrap();
+    // Lamp at y = 1.8 facing down.
+    s.add_quad(
+        DVec3::new(-0.3, 1.8, -0.3),
+        DVec3::new(0.6, 0.0, 0.0),
+        DVec3::new(0.0, 0.0, 0.6),
+        material(0.2, 20.0),
+    )
+    .unwrap();
+    s
+}

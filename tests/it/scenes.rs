@@ -1,0 +1,308 @@
+//! Awkward scenes through the whole pipeline (issue 8 item 1, the scene
+//! rows of `tests/BAD_INPUTS.md`): an empty scene, a scene of one polygon,
+//! a scene without emitters, coincident (z-fighting) polygons, polygons
+//! piercing each other, and a polygon with thousands of vertices. Each
+//! runs discontinuities → global pass → local pass (method D) → render
+//! without a panic and gives the answer physics expects.
+
+use penumbra::control::Control;
+use penumbra::disc::{DiscontinuityOptions, DiscontinuitySet, Order, locate};
+use penumbra::geom::DVec3;
+use penumbra::global::{Accuracy, GlobalOptions, GlobalSolution, global_pass};
+use penumbra::local::{LocalOptions, LocalSolution, local_pass};
+use penumbra::render::{Camera, Image, RenderOptions, render};
+use penumbra::scene::{Material, Scene, Spectrum};
+use penumbra::trace::Tracer;
+use std::time::Instant;
+
+struct Run {
+    disc: DiscontinuitySet,
+    global: GlobalSolution,
+    local: LocalSolution,
+    image: Image,
+    /// Seconds per stage: discontinuities, global, local, render.
+    seconds: [f64; 4],
+}
+
+/// Every stage with default options (low accuracy), a 32 × 24 image from
+/// `eye` towards `target`.
+fn pipeline(scene: &Scene, eye: DVec3, target: DVec3) -> Run {
+    let c = Control::none();
+    let tracer = Tracer::new(scene);
+    let mut clock = Instant::now();
+    let mut lap = || {
+        let t = clock.elapsed().as_secs_f64();
+        clock = Instant::now();
+        t
+    };
+    let disc = locate(scene, &tracer, &DiscontinuityOptions::default(), &c).unwrap();
+    let t_disc = lap();
+    let global = global_pass(
+        scene,
+        &tracer,
+        Some(&disc),
+        &GlobalOptions::with_accuracy(Accuracy::Low),
+        &c,
+    )
+    .unwrap();
+    let t_global = lap();
+    let local = local_pass(
+        scene,
+        &tracer,
+        &global,
+        Some(&disc),
+        &LocalOptions::default(),
+        &c,
+    )
+    .unwrap();
+    let t_local = lap();
+    let cam = Camera::new(eye, target, DVec3::Y, 60.0, 32, 24).unwrap();
+    let image = render(
+        &tracer,
+        scene,
+        &cam,
+        &RenderOptions::default(),
+        |id, x| local.radiosity(id, x).unwrap_or(Spectrum::splat(-1.0)),
+        &c,
+    )
+    .unwrap();
+    let t_render = lap();
+    Run {
+        disc,
+        global,
+        local,
+        image,
+        seconds: [t_disc, t_global, t_local, t_render],
+    }
+}
+
+fn grey(r: f64) -> Material {
+    Material::diffuse(Spectrum::splat(r))
+}
+
+fn lamp(e: f64) -> Material {
+    Material::emitter(Spectrum::splat(e))
+}
+
+/// A 2 × 2 floor at y = 0 facing up.
+fn floor(s: &mut Scene, m: Material) -> usize {
+    s.add_quad(
+        DVec3::ZERO,
+        DVec3::new(0.0, 0.0, 2.0),
+        DVec3::new(2.0, 0.0, 0.0),
+        m,
+    )
+    .unwrap()
+}
+
+/// A lamp 0.5 × 0.5 centred over the floor at height `y`, facing down.
+fn ceiling_lamp(s: &mut Scene, y: f64, e: f64) -> usize {
+    s.add_quad(
+        DVec3::new(0.75, y, 0.75),
+        DVec3::new(0.5, 0.0, 0.0),
+        DVec3::new(0.0, 0.0, 0.5),
+        lamp(e),
+    )
+    .unwrap()
+}
+
+fn all_pixels_finite_and_non_negative(img: &Image) -> bool {
+    img.pixels()
+        .iter()
+        .all(|p| p.iter().all(|&c| c.is_finite() && c >= 0.0))
+}
+
+#[test]
+fn empty_scene_runs_every_stage_and_renders_black() {
+    let s = Scene::new();
+    let r = pipeline(&s, DVec3::new(0.0, 0.0, 3.0), DVec3::ZERO);
+    assert_eq!(r.disc.count(), 0);
+    assert_eq!(r.global.stats.total_nodes, 0);
+    assert_eq!(r.local.stats.elements, 0);
+    assert!(r.image.pixels().iter().all(|p| *p == [0.0; 3]));
+    assert_eq!(r.global.average_radiosity(0), None);
+    assert_eq!(r.local.radiosity(0, DVec3::ZERO), None);
+}
+
+#[test]
+fn single_polygon_scenes_run_every_stage() {
+    // A lone lamp: nothing to light, its radiosity is its emission.
+    let mut s = Scene::new();
+    let id = floor(&mut s, lamp(3.0));
+    let r = pipeline(&s, DVec3::new(1.0, 2.0, 3.0), DVec3::new(1.0, 0.0, 1.0));
+    assert_eq!(r.disc.count(), 0);
+    assert_eq!(r.global.average_radiosity(id), Some(Spectrum::splat(3.0)));
+    let x = DVec3::new(0.3, 0.0, 1.7);
+    assert_eq!(r.local.radiosity(id, x), Some(Spectrum::splat(3.0)));
+    // The floor fills the middle of the image at B/π.
+    let mid = r.image.pixel(16, 12).unwrap();
+    assert!((f64::from(mid[0]) - 3.0 / std::f64::consts::PI).abs() < 1e-3, "{mid:?}");
+    assert!(all_pixels_finite_and_non_negative(&r.image));
+
+    // A lone reflector: black.
+    let mut s = Scene::new();
+    let id = floor(&mut s, grey(0.5));
+    let r = pipeline(&s, DVec3::new(1.0, 2.0, 3.0), DVec3::new(1.0, 0.0, 1.0));
+    assert_eq!(r.global.average_radiosity(id), Some(Spectrum::ZERO));
+    assert_eq!(r.local.radiosity(id, x), Some(Spectrum::ZERO));
+}
+
+#[test]
+fn scene_without_emitters_is_black_everywhere() {
+    let mut s = Scene::new();
+    s.add_room(DVec3::ZERO, DVec3::new(3.0, 2.0, 3.0), grey(0.7))
+        .unwrap();
+    s.add_box(DVec3::splat(1.0), DVec3::new(2.0, 1.5, 2.0), grey(0.5))
+        .unwrap();
+    assert!(s.emitters().is_empty());
+    let r = pipeline(&s, DVec3::new(0.5, 1.5, 2.5), DVec3::new(1.5, 0.5, 1.5));
+    // No primary source: no D1/D2 lines, only the box's contact with the
+    // floor (D0).
+    assert_eq!(r.disc.count_order(Order::D1) + r.disc.count_order(Order::D2), 0);
+    for id in 0..s.polygons.len() {
+        assert_eq!(r.global.average_radiosity(id), Some(Spectrum::ZERO));
+        for t in r.local.triangles(id) {
+            assert!(t.values.iter().all(|v| *v == Spectrum::ZERO), "{id}");
+        }
+    }
+    assert!(r.image.pixels().iter().all(|p| *p == [0.0; 3]));
+}
+
+/// Polygons in the same plane overlapping each other (z-fighting): they
+/// neither shadow nor light each other, so each gets what it would get
+/// alone; a coincident polygon facing the other way stays dark.
+#[test]
+fn coincident_polygons_do_not_shadow_each_other() {
+    let mut s = Scene::new();
+    let f = floor(&mut s, grey(0.5));
+    // Same plane, same facing, overlapping the floor's middle.
+    let same = s
+        .add_quad(
+            DVec3::new(0.5, 0.0, 0.5),
+            DVec3::new(0.0, 0.0, 1.0),
+            DVec3::new(1.0, 0.0, 0.0),
+            grey(0.5),
+        )
+        .unwrap();
+    // Same plane, facing down (its back to the lamp).
+    let flipped = s
+        .add_quad(
+            DVec3::new(0.2, 0.0, 0.2),
+            DVec3::new(1.0, 0.0, 0.0),
+            DVec3::new(0.0, 0.0, 1.0),
+            grey(0.5),
+        )
+        .unwrap();
+    let l = ceiling_lamp(&mut s, 1.0, 10.0);
+    let r = pipeline(&s, DVec3::new(1.0, 1.5, 3.5), DVec3::new(1.0, 0.0, 1.0));
+    assert!(all_pixels_finite_and_non_negative(&r.image));
+    for x in [DVec3::new(1.0, 0.0, 1.0), DVec3::new(0.6, 0.0, 1.1)] {
+        let bf = r.local.radiosity(f, x).unwrap()[0];
+        let bs = r.local.radiosity(same, x).unwrap()[0];
+        // ρ E F with F ≈ 0.074 under the lamp's centre: lit, and equal.
+        assert!(bf > 0.15, "floor {bf}");
+        assert!((bf - bs).abs() < 0.02 * bf, "floor {bf}, coincident {bs} at {x}");
+        assert_eq!(r.local.radiosity(flipped, x), Some(Spectrum::ZERO));
+    }
+    assert_eq!(r.global.average_radiosity(flipped), Some(Spectrum::ZERO));
+    assert!(r.global.average_radiosity(l).unwrap()[0] >= 10.0);
+}
+
+/// Two upright quads piercing each other (an X) on a floor under a lamp:
+/// each gets a D0 line where the other passes through it, and the solution
+/// is finite and non-negative.
+#[test]
+fn polygons_piercing_each_other_get_d0_lines_and_solve() {
+    let mut s = Scene::new();
+    let f = floor(&mut s, grey(0.5));
+    let a = s
+        .add_quad(
+            DVec3::new(0.5, 0.1, 0.5),
+            DVec3::new(1.0, 0.0, 1.0),
+            DVec3::new(0.0, 0.6, 0.0),
+            grey(0.6),
+        )
+        .unwrap();
+    let b = s
+        .add_quad(
+            DVec3::new(1.5, 0.1, 0.5),
+            DVec3::new(0.0, 0.6, 0.0),
+            DVec3::new(-1.0, 0.0, 1.0),
+            grey(0.6),
+        )
+        .unwrap();
+    ceiling_lamp(&mut s, 1.5, 10.0);
+    let r = pipeline(&s, DVec3::new(1.0, 1.5, 3.5), DVec3::new(1.0, 0.3, 1.0));
+    let d0 = |id: usize| {
+        r.disc
+            .segments(id)
+            .iter()
+            .filter(|g| g.order == Order::D0)
+            .count()
+    };
+    assert!(d0(a) > 0 && d0(b) > 0, "D0 on a: {}, on b: {}", d0(a), d0(b));
+    assert!(all_pixels_finite_and_non_negative(&r.image));
+    for id in [f, a, b] {
+        for t in r.local.triangles(id) {
+            for v in t.values {
+                assert!(v.is_finite() && v.min_channel() >= 0.0, "{id}: {v:?}");
+            }
+        }
+        assert!(r.global.average_radiosity(id).unwrap()[0] > 0.0, "{id}");
+    }
+}
+
+/// A convex floor of `n` vertices (a fine circle) under a lamp, with a
+/// box on it: every stage finishes, and the lit middle is what a square
+/// floor would give.
+fn many_vertex_floor(n: usize) -> Run {
+    let mut s = Scene::new();
+    let circle: Vec<DVec3> = (0..n)
+        .map(|i| {
+            // Counter-clockwise about +y.
+            let a = -std::f64::consts::TAU * i as f64 / n as f64;
+            DVec3::new(1.0 + 1.2 * a.cos(), 0.0, 1.0 + 1.2 * a.sin())
+        })
+        .collect();
+    let ids = s.add_polygon(&circle, grey(0.5)).unwrap();
+    assert_eq!(ids.len(), 1);
+    assert_eq!(s.polygons[0].vertices.len(), n);
+    s.add_box(
+        DVec3::new(1.3, 0.0, 1.3),
+        DVec3::new(1.6, 0.3, 1.6),
+        grey(0.5),
+    )
+    .unwrap();
+    ceiling_lamp(&mut s, 1.0, 10.0);
+    let start = Instant::now();
+    let r = pipeline(&s, DVec3::new(1.0, 1.5, 3.5), DVec3::new(1.0, 0.0, 1.0));
+    eprintln!(
+        "{n}-vertex floor: {:?}; seconds per stage (disc, global, local, render) {:?}; {:?}",
+        start.elapsed(),
+        r.seconds,
+        r.local.stats
+    );
+    assert!(all_pixels_finite_and_non_negative(&r.image));
+    let b = r.local.radiosity(0, DVec3::new(1.0, 0.0, 1.0)).unwrap()[0];
+    // ρ E F, F ≈ 0.074 for a 0.5 m square 1 m above (plus the box's bit).
+    assert!(b > 0.5 * 10.0 * 0.065 && b < 0.5 * 10.0 * 0.09, "{b}");
+    assert!(r.disc.count_order(Order::D0) >= 4);
+    r
+}
+
+#[test]
+fn polygon_with_a_thousand_vertices_runs_every_stage() {
+    let r = many_vertex_floor(1_000);
+    let total: f64 = r.seconds.iter().sum();
+    assert!(total < 20.0, "{:?}", r.seconds);
+}
+
+/// 5,000 vertices: correct, but the global pass takes 27 s of the 30 s
+/// (every point form factor to or from the floor walks its 5,000 edges).
+#[test]
+#[ignore = "slow: about 30 s in release, the global pass's form factors over a 5,000-edge polygon"]
+fn polygon_with_five_thousand_vertices_runs_every_stage() {
+    let r = many_vertex_floor(5_000);
+    let total: f64 = r.seconds.iter().sum();
+    assert!(total < 120.0, "{:?}", r.seconds);
+}

@@ -1,0 +1,368 @@
+//! Soak test (issue 8 item 8): 500 seeded random scenes through the whole
+//! pipeline — scene → discontinuities → global pass → local pass (method
+//! D) → a small render — with small budgets. Zero panics (each scene runs
+//! under `catch_unwind`; a failure names its seed), energy balance within
+//! 1 % for every solved scene (traced escape, see `energy.rs`), peak memory
+//! reported from `/proc/self/status`.
+//!
+//! Ignored by default (a few minutes in release):
+//! `cargo test --release --test it soak -- --ignored --nocapture`.
+//! `SOAK_SCENES=n` and `SOAK_FIRST=k` pick other seeds.
+
+use crate::energy::trace_balance;
+use penumbra::control::Control;
+use penumbra::disc::{DiscontinuityOptions, locate};
+use penumbra::formfactor::SplitMix64;
+use penumbra::geom::DVec3;
+use penumbra::global::{Accuracy, GlobalError, GlobalOptions, global_pass};
+use penumbra::local::{LocalOptions, Method, local_pass};
+use penumbra::render::{Camera, RenderOptions, render};
+use penumbra::scene::{Material, Scene, Spectrum};
+use penumbra::trace::Tracer;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::time::Instant;
+
+/// Uniform numbers for scene building.
+struct Rng(SplitMix64);
+
+impl Rng {
+    fn new(seed: u64) -> Rng {
+        Rng(SplitMix64::new(seed.wrapping_mul(0x2545_F491_4F6C_DD1D) ^ 0x5EED))
+    }
+    fn f(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.0.next_f64()
+    }
+    fn n(&mut self, lo: usize, hi: usize) -> usize {
+        lo + (self.0.next_u64() % (hi - lo + 1) as u64) as usize
+    }
+    fn chance(&mut self, p: f64) -> bool {
+        self.0.next_f64() < p
+    }
+    fn colour(&mut self, lo: f64, hi: f64) -> Spectrum {
+        Spectrum([self.f(lo, hi), self.f(lo, hi), self.f(lo, hi)])
+    }
+    fn unit(&mut self) -> DVec3 {
+        loop {
+            let v = DVec3::new(self.f(-1.0, 1.0), self.f(-1.0, 1.0), self.f(-1.0, 1.0));
+            let l = v.length();
+            if l > 0.1 && l <= 1.0 {
+                return v / l;
+            }
+        }
+    }
+}
+
+/// What kind of enclosure a scene has.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Enclosure {
+    /// A closed room (inward faces).
+    Room,
+    /// A room without its ceiling.
+    OpenBox,
+    /// Just a floor.
+    Floor,
+}
+
+/// Every reflectance channel is at least this, so the energy bookkeeping
+/// can recover irradiance from radiosity.
+const MIN_RHO: f64 = 0.05;
+
+fn diffuse(r: &mut Rng) -> Material {
+    Material::diffuse(r.colour(MIN_RHO, 0.9))
+}
+
+/// A seeded random scene: an enclosure, 1–6 objects (boxes, prisms,
+/// pyramids, free quads; some resting on the floor, some intersecting each
+/// other or the walls, now and then a quad coincident with the floor) and
+/// 1–3 emitters (with some reflectance). Returns the scene and its kind.
+pub fn random_scene(seed: u64) -> (Scene, Enclosure) {
+    let mut r = Rng::new(seed);
+    let mut s = Scene::new();
+    let kind = match r.n(0, 9) {
+        0..=4 => Enclosure::Room,
+        5..=7 => Enclosure::OpenBox,
+        _ => Enclosure::Floor,
+    };
+    let size = DVec3::new(r.f(1.5, 6.0), r.f(1.5, 4.0), r.f(1.5, 6.0));
+    match kind {
+        Enclosure::Room => {
+            let ids = s.add_room(DVec3::ZERO, size, diffuse(&mut r)).unwrap();
+            for id in ids {
+                s.polygons[id].material = diffuse(&mut r);
+            }
+        }
+        Enclosure::OpenBox => {
+            let ids = s.add_room(DVec3::ZERO, size, diffuse(&mut r)).unwrap();
+            // add_room lists the ceiling second; drop it (the last polygon
+            // ids stay dense because the ceiling is not the last one: move
+            // the last face into its slot).
+            let ceiling = ids[1];
+            s.polygons.swap_remove(ceiling);
+            for p in &mut s.polygons {
+                p.material = diffuse(&mut r);
+            }
+        }
+        Enclosure::Floor => {
+            s.add_quad(
+                DVec3::ZERO,
+                DVec3::new(0.0, 0.0, size.z),
+                DVec3::new(size.x, 0.0, 0.0),
+                diffuse(&mut r),
+            )
+            .unwrap();
+        }
+    }
+    let inside = |r: &mut Rng, margin: f64| {
+        DVec3::new(
+            r.f(margin, size.x - margin),
+            0.0,
+            r.f(margin, size.z - margin),
+        )
+    };
+    let scale = size.x.min(size.z).min(size.y);
+    for _ in 0..r.n(1, 6) {
+        let m = diffuse(&mut r);
+        let base = inside(&mut r, 0.05 * scale);
+        // Resting on the floor, or floating (possibly crossing a wall or
+        // another object).
+        let lift = if r.chance(0.6) {
+            0.0
+        } else {
+            r.f(0.0, 0.6 * size.y)
+        };
+        let o = base + DVec3::new(0.0, lift, 0.0);
+        let ext = DVec3::new(
+            r.f(0.05, 0.4) * scale,
+            r.f(0.05, 0.5) * scale,
+            r.f(0.05, 0.4) * scale,
+        );
+        let _ = match r.n(0, 4) {
+            0 => s.add_box(o - ext * 0.5 + DVec3::new(0.0, ext.y * 0.5, 0.0), o + ext * 0.5 + DVec3::new(0.0, ext.y * 0.5, 0.0), m),
+            1 | 2 => {
+                let k = r.n(3, 6);
+                let a0 = r.f(0.0, 1.0);
+                let base: Vec<DVec3> = (0..k)
+                    .map(|i| {
+                        // Counter-clockwise about +y: angle decreasing in
+                        // the x–z plane.
+                        let a = -std::f64::consts::TAU * (i as f64 + a0) / k as f64;
+                        o + DVec3::new(ext.x * a.cos(), 0.0, ext.z * a.sin())
+                    })
+                    .collect();
+                if r.chance(0.5) {
+                    s.add_prism(&base, DVec3::new(0.0, ext.y, 0.0), m)
+                } else {
+                    s.add_pyramid(&base, o + DVec3::new(r.f(-0.3, 0.3) * ext.x, ext.y, 0.0), m)
+                }
+            }
+            3 => {
+                // A free quad in any orientation.
+                let (u, v) = (r.unit() * ext.x * 2.0, r.unit() * ext.z * 2.0);
+                s.add_quad(o + DVec3::new(0.0, ext.y, 0.0), u, v, m)
+                    .map(|id| vec![id])
+            }
+            _ => {
+                // A quad coincident with the floor (z-fighting) or standing
+                // upright through whatever is there.
+                if r.chance(0.5) {
+                    s.add_quad(
+                        base,
+                        DVec3::new(0.0, 0.0, ext.z * 2.0),
+                        DVec3::new(ext.x * 2.0, 0.0, 0.0),
+                        m,
+                    )
+                    .map(|id| vec![id])
+                } else {
+                    s.add_quad(
+                        base - DVec3::new(0.0, 0.2 * ext.y, 0.0),
+                        DVec3::new(ext.x * 2.0, 0.0, ext.z),
+                        DVec3::new(0.0, ext.y * 1.5, 0.0),
+                        m,
+                    )
+                    .map(|id| vec![id])
+                }
+            }
+        };
+    }
+    for _ in 0..r.n(1, 3) {
+        let e = Material {
+            reflectance: r.colour(MIN_RHO, 0.5),
+            emission: r.colour(0.5, 20.0),
+        };
+        let w = r.f(0.05, 0.3) * scale;
+        let c = inside(&mut r, w);
+        if r.chance(0.7) {
+            // A ceiling lamp facing down, a little below the top.
+            let y = size.y * r.f(0.8, 0.98);
+            let o = DVec3::new(c.x - w / 2.0, y, c.z - w / 2.0);
+            let _ = s.add_quad(o, DVec3::new(w, 0.0, 0.0), DVec3::new(0.0, 0.0, w), e);
+        } else {
+            // A tilted panel somewhere in the room.
+            let o = c + DVec3::new(0.0, r.f(0.1, 0.7) * size.y, 0.0);
+            let _ = s.add_quad(o, r.unit() * w, r.unit() * w, e);
+        }
+    }
+    (s, kind)
+}
+
+/// What one scene gave.
+#[derive(Debug)]
+struct Outcome {
+    polygons: usize,
+    leaves: usize,
+    elements: usize,
+    /// `None` when the global pass hit a budget.
+    energy_error: Option<f64>,
+    seconds: f64,
+}
+
+fn run_scene(seed: u64) -> Result<Outcome, String> {
+    let start = Instant::now();
+    let (scene, _) = random_scene(seed);
+    let c = Control::none();
+    let tracer = Tracer::new(&scene);
+    let d = locate(&scene, &tracer, &DiscontinuityOptions::default(), &c)
+        .map_err(|e| format!("discontinuities: {e}"))?;
+    let opts = GlobalOptions {
+        max_nodes: 30_000,
+        max_links: 300_000,
+        ..GlobalOptions::with_accuracy(Accuracy::Low)
+    };
+    let g = match global_pass(&scene, &tracer, Some(&d), &opts, &c) {
+        Ok(g) => g,
+        Err(GlobalError::Budget { .. }) => {
+            return Ok(Outcome {
+                polygons: scene.polygons.len(),
+                leaves: 0,
+                elements: 0,
+                energy_error: None,
+                seconds: start.elapsed().as_secs_f64(),
+            });
+        }
+        Err(e) => return Err(format!("global pass: {e}")),
+    };
+    let mut lopts = LocalOptions {
+        method: Method::D,
+        ..LocalOptions::default()
+    };
+    lopts.mesh.max_triangles = 64;
+    let l = local_pass(&scene, &tracer, &g, Some(&d), &lopts, &c)
+        .map_err(|e| format!("local pass: {e}"))?;
+    let b = scene.bounds();
+    let centre = 0.5 * (b.min + b.max);
+    let eye = centre + DVec3::new(0.31, 0.2, 0.43) * (b.max - b.min);
+    let cam = Camera::new(eye, centre, DVec3::Y, 70.0, 24, 16)
+        .map_err(|e| format!("camera: {e}"))?;
+    let img = render(
+        &tracer,
+        &scene,
+        &cam,
+        &RenderOptions {
+            samples_per_pixel: 1,
+            ..RenderOptions::default()
+        },
+        |id, x| l.radiosity(id, x).unwrap_or(Spectrum::ZERO),
+        &c,
+    )
+    .map_err(|e| format!("render: {e}"))?;
+    drop(img);
+    let bal = trace_balance(&scene, &tracer, &g, 60_000);
+    Ok(Outcome {
+        polygons: scene.polygons.len(),
+        leaves: g.stats.leaf_nodes,
+        elements: l.stats.elements,
+        energy_error: Some(bal.error()),
+        seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// Peak resident memory of this process (VmHWM, kB).
+fn peak_rss_kb() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    line.split_whitespace().nth(1)?.parse().ok()
+}
+
+fn env_u64(name: &str, default: u64) -> u64 {
+    std::env::var(name)
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
+#[test]
+#[ignore = "soak: 500 random scenes through the whole pipeline, minutes in release"]
+fn soak_random_scenes_through_the_whole_pipeline() {
+    let first = env_u64("SOAK_FIRST", 0);
+    let count = env_u64("SOAK_SCENES", 500);
+    let start = Instant::now();
+    let mut failures = Vec::new();
+    let mut worst = (0.0f64, first);
+    let mut slowest = (0.0f64, first);
+    let (mut budget, mut polygons, mut leaves, mut elements) = (0, 0, 0, 0);
+    // Panics are caught and reported by seed; keep the default hook's
+    // message (it names the location) but not a backtrace per scene.
+    for seed in first..first + count {
+        match catch_unwind(AssertUnwindSafe(|| run_scene(seed))) {
+            Ok(Ok(o)) => {
+                polygons += o.polygons;
+                leaves += o.leaves;
+                elements += o.elements;
+                if o.seconds > slowest.0 {
+                    slowest = (o.seconds, seed);
+                }
+                match o.energy_error {
+                    Some(e) => {
+                        if e > worst.0 {
+                            worst = (e, seed);
+                        }
+                        if !(e <= 0.01) {
+                            failures.push(format!("seed {seed}: energy balance off by {e:.3e}"));
+                        }
+                    }
+                    None => budget += 1,
+                }
+            }
+            Ok(Err(e)) => failures.push(format!("seed {seed}: {e}")),
+            Err(p) => {
+                let msg = p
+                    .downcast_ref::<String>()
+                    .cloned()
+                    .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
+                    .unwrap_or_default();
+                failures.push(format!("seed {seed}: panic: {msg}"));
+            }
+        }
+    }
+    let peak = peak_rss_kb();
+    eprintln!(
+        "soak: {count} scenes (seeds {first}..{}) in {:.1} s; {polygons} polygons, {leaves} leaves, \
+         {elements} elements; {budget} stopped at a budget; worst energy balance {:.3e} (seed {}); \
+         slowest scene {:.2} s (seed {}); peak memory (VmHWM) {} MB; {} failures",
+        first + count,
+        start.elapsed().as_secs_f64(),
+        worst.0,
+        worst.1,
+        slowest.0,
+        slowest.1,
+        peak.map_or("?".into(), |k| format!("{:.1}", k as f64 / 1024.0)),
+        failures.len()
+    );
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// The generator itself is deterministic and makes every kind of scene.
+#[test]
+fn soak_scenes_are_deterministic_and_varied() {
+    let (a, _) = random_scene(7);
+    let (b, _) = random_scene(7);
+    assert_eq!(a.polygons, b.polygons);
+    let kinds: Vec<Enclosure> = (0..40).map(|s| random_scene(s).1).collect();
+    for k in [Enclosure::Room, Enclosure::OpenBox, Enclosure::Floor] {
+        assert!(kinds.contains(&k), "{k:?} missing");
+    }
+    for seed in 0..40 {
+        let (s, _) = random_scene(seed);
+        assert!(!s.emitters().is_empty(), "seed {seed}");
+    }
+}
