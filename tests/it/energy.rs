@@ -282,10 +282,10 @@ fn open_box() -> (Scene, [DVec3; 4]) {
     let h = DVec3::new(0.0, 1.0, 0.0);
     let (x, z) = (DVec3::new(2.0, 0.0, 0.0), DVec3::new(0.0, 0.0, 2.0));
     let walls = [
-        (DVec3::ZERO, h, z, 0.7),   // x = 0, facing +x
-        (x, z, h, 0.5),             // x = 2, facing −x
-        (DVec3::ZERO, x, h, 0.4),   // z = 0, facing +z
-        (z, h, x, 0.8),             // z = 2, facing −z
+        (DVec3::ZERO, h, z, 0.7), // x = 0, facing +x
+        (x, z, h, 0.5),           // x = 2, facing −x
+        (DVec3::ZERO, x, h, 0.4), // z = 0, facing +z
+        (z, h, x, 0.8),           // z = 2, facing −z
     ];
     for (o, u, v, rho) in walls {
         let id = s.add_quad(o, u, v, material(rho, 0.0)).unwrap();
@@ -300,7 +300,14 @@ fn open_box() -> (Scene, [DVec3; 4]) {
 fn solve(s: &Scene, tracer: &Tracer, accuracy: Accuracy) -> GlobalSolution {
     let c = Control::none();
     let d = penumbra::disc::locate(s, tracer, &Default::default(), &c).unwrap();
-    global_pass(s, tracer, Some(&d), &GlobalOptions::with_accuracy(accuracy), &c).unwrap()
+    global_pass(
+        s,
+        tracer,
+        Some(&d),
+        &GlobalOptions::with_accuracy(accuracy),
+        &c,
+    )
+    .unwrap()
 }
 
 /// Issue 4 item 8: power absorbed + escaped = power emitted within 0.5 %

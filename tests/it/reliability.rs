@@ -1146,7 +1146,9 @@ mod form_factors {
             .prop_filter_map("degenerate", |(c, a, b, s, t, tri)| {
                 let (c, a, b) = (DVec3::from(c), DVec3::from(a), DVec3::from(b));
                 let n = a.cross(b);
-                if n.length() < 0.1 * a.length() * b.length() || a.length() < 0.1 || b.length() < 0.1
+                if n.length() < 0.1 * a.length() * b.length()
+                    || a.length() < 0.1
+                    || b.length() < 0.1
                 {
                     return None;
                 }
@@ -1154,7 +1156,12 @@ mod form_factors {
                 let pts = if tri {
                     vec![c, c + u, c + v]
                 } else {
-                    vec![c - 0.5 * (u + v), c + 0.5 * (u - v), c + 0.5 * (u + v), c - 0.5 * (u - v)]
+                    vec![
+                        c - 0.5 * (u + v),
+                        c + 0.5 * (u - v),
+                        c + 0.5 * (u + v),
+                        c - 0.5 * (u - v),
+                    ]
                 };
                 Some((pts, n.normalize()))
             })
@@ -1317,9 +1324,14 @@ fn cancelling_a_render_returns_within_a_second() {
         "render",
         Duration::from_millis(200),
         |c| {
-            render(&tracer, &scene, &cam, &opts, |id, x| {
-                g.radiosity(id, x).unwrap_or_default()
-            }, c)
+            render(
+                &tracer,
+                &scene,
+                &cam,
+                &opts,
+                |id, x| g.radiosity(id, x).unwrap_or_default(),
+                c,
+            )
         },
         |r| matches!(r, Err(RenderError::Cancelled(_))),
     );
@@ -1344,7 +1356,14 @@ fn a_cancelled_stage_in_the_repl_keeps_the_session() {
     let done = Instant::now();
     let flagged = flagged.join().unwrap();
     assert_eq!(out, Outcome::Cancelled);
-    assert!(done >= flagged && done - flagged < Duration::from_secs(1), "{:?}", done - flagged);
+    assert!(
+        done >= flagged && done - flagged < Duration::from_secs(1),
+        "{:?}",
+        done - flagged
+    );
     assert_eq!(session.eval("keep"), Outcome::Value("42".into()));
-    assert_eq!(session.eval("s.polygon_count()"), Outcome::Value("1741".into()));
+    assert_eq!(
+        session.eval("s.polygon_count()"),
+        Outcome::Value("1741".into())
+    );
 }

@@ -136,7 +136,10 @@ fn single_polygon_scenes_run_every_stage() {
     assert_eq!(r.local.radiosity(id, x), Some(Spectrum::splat(3.0)));
     // The floor fills the middle of the image at B/π.
     let mid = r.image.pixel(16, 12).unwrap();
-    assert!((f64::from(mid[0]) - 3.0 / std::f64::consts::PI).abs() < 1e-3, "{mid:?}");
+    assert!(
+        (f64::from(mid[0]) - 3.0 / std::f64::consts::PI).abs() < 1e-3,
+        "{mid:?}"
+    );
     assert!(all_pixels_finite_and_non_negative(&r.image));
 
     // A lone reflector: black.
@@ -158,7 +161,10 @@ fn scene_without_emitters_is_black_everywhere() {
     let r = pipeline(&s, DVec3::new(0.5, 1.5, 2.5), DVec3::new(1.5, 0.5, 1.5));
     // No primary source: no D1/D2 lines, only the box's contact with the
     // floor (D0).
-    assert_eq!(r.disc.count_order(Order::D1) + r.disc.count_order(Order::D2), 0);
+    assert_eq!(
+        r.disc.count_order(Order::D1) + r.disc.count_order(Order::D2),
+        0
+    );
     for id in 0..s.polygons.len() {
         assert_eq!(r.global.average_radiosity(id), Some(Spectrum::ZERO));
         for t in r.local.triangles(id) {
@@ -201,7 +207,10 @@ fn coincident_polygons_do_not_shadow_each_other() {
         let bs = r.local.radiosity(same, x).unwrap()[0];
         // ρ E F with F ≈ 0.074 under the lamp's centre: lit, and equal.
         assert!(bf > 0.15, "floor {bf}");
-        assert!((bf - bs).abs() < 0.02 * bf, "floor {bf}, coincident {bs} at {x}");
+        assert!(
+            (bf - bs).abs() < 0.02 * bf,
+            "floor {bf}, coincident {bs} at {x}"
+        );
         assert_eq!(r.local.radiosity(flipped, x), Some(Spectrum::ZERO));
     }
     assert_eq!(r.global.average_radiosity(flipped), Some(Spectrum::ZERO));
@@ -240,7 +249,12 @@ fn polygons_piercing_each_other_get_d0_lines_and_solve() {
             .filter(|g| g.order == Order::D0)
             .count()
     };
-    assert!(d0(a) > 0 && d0(b) > 0, "D0 on a: {}, on b: {}", d0(a), d0(b));
+    assert!(
+        d0(a) > 0 && d0(b) > 0,
+        "D0 on a: {}, on b: {}",
+        d0(a),
+        d0(b)
+    );
     assert!(all_pixels_finite_and_non_negative(&r.image));
     for id in [f, a, b] {
         for t in r.local.triangles(id) {

@@ -5,9 +5,28 @@
 //! 1 % for every solved scene (traced escape, see `energy.rs`), peak memory
 //! reported from `/proc/self/status`.
 //!
-//! Ignored by default (a few minutes in release):
-//! `cargo test --release --test it soak -- --ignored --nocapture`.
-//! `SOAK_SCENES=n` and `SOAK_FIRST=k` pick other seeds.
+//! Ignored by default (about 12 minutes in release on a loaded 2-core
+//! machine): `cargo test --release --test it soak -- --ignored --nocapture`.
+//! `SOAK_SCENES=n` and `SOAK_FIRST=k` pick other seeds; `SOAK_ACCURACY`,
+//! `SOAK_TOLERANCE`, `SOAK_VIS_RAYS`, `SOAK_MIN_RHO`, `SOAK_NO_COINCIDENT`
+//! and `SOAK_DETAIL` (per-polygon arrivals) are probes for the energy
+//! balance.
+//!
+//! Last run (seeds 0..500, low accuracy): 740 s, 10,409 polygons, 221,314
+//! leaves, 841,963 elements; no panic, no stage error, no budget stop;
+//! peak memory (VmHWM) 144.5 MB; slowest scene 204 s (seed 421). The
+//! energy promise is *not* met: median imbalance 1.8 %, 90th percentile
+//! 5.7 %, worst 24.9 % (seed 239, a scene the pass left at one leaf per
+//! polygon); 161 of 500 within 1 %, 82 within 0.5 %. The solver almost
+//! always delivers less light than the rays say. Not the cause: visibility
+//! rays (16 → 1,024 changes seeds 2, 3 and 239 by < 0.6 points), tolerance
+//! (0.05 instead of the preset: seed 2 stays at 2.9 %, 10,701 leaves),
+//! dark surfaces (reflectance ≥ 0.4: same spread), coincident quads
+//! (without them: median 1.95 % instead of 2.27 % on seeds 0..60). The
+//! per-polygon arrivals (`SOAK_DETAIL`) point at large walls left as one
+//! or a few leaves whose links gather a source node's *average* radiosity
+//! over its visible part (see `energy::open_scene_with_occluders_balances`
+//! for a scene where refining fixes it).
 
 use crate::energy::trace_balance;
 use penumbra::control::Control;
@@ -27,7 +46,9 @@ struct Rng(SplitMix64);
 
 impl Rng {
     fn new(seed: u64) -> Rng {
-        Rng(SplitMix64::new(seed.wrapping_mul(0x2545_F491_4F6C_DD1D) ^ 0x5EED))
+        Rng(SplitMix64::new(
+            seed.wrapping_mul(0x2545_F491_4F6C_DD1D) ^ 0x5EED,
+        ))
     }
     fn f(&mut self, lo: f64, hi: f64) -> f64 {
         lo + (hi - lo) * self.0.next_f64()
@@ -67,8 +88,19 @@ pub enum Enclosure {
 /// can recover irradiance from radiosity.
 const MIN_RHO: f64 = 0.05;
 
+/// The reflectance range of the scene's diffuse surfaces: [0.05, 0.9], or
+/// [`SOAK_MIN_RHO`, 0.9] (a probe of how dark surfaces affect the balance).
+fn rho_range() -> (f64, f64) {
+    let lo = std::env::var("SOAK_MIN_RHO")
+        .ok()
+        .and_then(|t| t.parse().ok())
+        .unwrap_or(MIN_RHO);
+    (lo, 0.9)
+}
+
 fn diffuse(r: &mut Rng) -> Material {
-    Material::diffuse(r.colour(MIN_RHO, 0.9))
+    let (lo, hi) = rho_range();
+    Material::diffuse(r.colour(lo, hi))
 }
 
 /// A seeded random scene: an enclosure, 1–6 objects (boxes, prisms,
@@ -137,7 +169,11 @@ pub fn random_scene(seed: u64) -> (Scene, Enclosure) {
             r.f(0.05, 0.4) * scale,
         );
         let _ = match r.n(0, 4) {
-            0 => s.add_box(o - ext * 0.5 + DVec3::new(0.0, ext.y * 0.5, 0.0), o + ext * 0.5 + DVec3::new(0.0, ext.y * 0.5, 0.0), m),
+            0 => s.add_box(
+                o - ext * 0.5 + DVec3::new(0.0, ext.y * 0.5, 0.0),
+                o + ext * 0.5 + DVec3::new(0.0, ext.y * 0.5, 0.0),
+                m,
+            ),
             1 | 2 => {
                 let k = r.n(3, 6);
                 let a0 = r.f(0.0, 1.0);
@@ -163,8 +199,10 @@ pub fn random_scene(seed: u64) -> (Scene, Enclosure) {
             }
             _ => {
                 // A quad coincident with the floor (z-fighting) or standing
-                // upright through whatever is there.
-                if r.chance(0.5) {
+                // upright through whatever is there. `SOAK_NO_COINCIDENT`
+                // makes them all upright (coincident surfaces both absorb
+                // the same light, which the traced balance counts once).
+                if r.chance(0.5) && std::env::var("SOAK_NO_COINCIDENT").is_err() {
                     s.add_quad(
                         base,
                         DVec3::new(0.0, 0.0, ext.z * 2.0),
@@ -213,21 +251,38 @@ struct Outcome {
     elements: usize,
     /// `None` when the global pass hit a budget.
     energy_error: Option<f64>,
+    /// The figures behind it (channel 0).
+    energy_detail: String,
     seconds: f64,
 }
 
 fn run_scene(seed: u64) -> Result<Outcome, String> {
     let start = Instant::now();
-    let (scene, _) = random_scene(seed);
+    let (scene, kind) = random_scene(seed);
     let c = Control::none();
     let tracer = Tracer::new(&scene);
+    let mut laps = Vec::new();
+    let mut lap = |what: &str| laps.push(format!("{what} {:.1} s", start.elapsed().as_secs_f64()));
     let d = locate(&scene, &tracer, &DiscontinuityOptions::default(), &c)
         .map_err(|e| format!("discontinuities: {e}"))?;
     let opts = GlobalOptions {
         max_nodes: 30_000,
         max_links: 300_000,
-        ..GlobalOptions::with_accuracy(Accuracy::Low)
+        tolerance: std::env::var("SOAK_TOLERANCE")
+            .ok()
+            .and_then(|t| t.parse().ok()),
+        ..GlobalOptions::with_accuracy(accuracy())
     };
+    let mut opts = opts;
+    if let Some(rays) = std::env::var("SOAK_VIS_RAYS")
+        .ok()
+        .and_then(|t| t.parse::<u32>().ok())
+    {
+        opts.visibility_rays = rays;
+        opts.linking.visibility_rays = rays;
+        opts.final_visibility_rays = opts.final_visibility_rays.max(rays);
+    }
+    lap("discontinuities");
     let g = match global_pass(&scene, &tracer, Some(&d), &opts, &c) {
         Ok(g) => g,
         Err(GlobalError::Budget { .. }) => {
@@ -236,6 +291,7 @@ fn run_scene(seed: u64) -> Result<Outcome, String> {
                 leaves: 0,
                 elements: 0,
                 energy_error: None,
+                energy_detail: String::new(),
                 seconds: start.elapsed().as_secs_f64(),
             });
         }
@@ -246,13 +302,15 @@ fn run_scene(seed: u64) -> Result<Outcome, String> {
         ..LocalOptions::default()
     };
     lopts.mesh.max_triangles = 64;
+    lap("global");
     let l = local_pass(&scene, &tracer, &g, Some(&d), &lopts, &c)
         .map_err(|e| format!("local pass: {e}"))?;
     let b = scene.bounds();
     let centre = 0.5 * (b.min + b.max);
     let eye = centre + DVec3::new(0.31, 0.2, 0.43) * (b.max - b.min);
-    let cam = Camera::new(eye, centre, DVec3::Y, 70.0, 24, 16)
-        .map_err(|e| format!("camera: {e}"))?;
+    let cam =
+        Camera::new(eye, centre, DVec3::Y, 70.0, 24, 16).map_err(|e| format!("camera: {e}"))?;
+    lap("local");
     let img = render(
         &tracer,
         &scene,
@@ -266,14 +324,71 @@ fn run_scene(seed: u64) -> Result<Outcome, String> {
     )
     .map_err(|e| format!("render: {e}"))?;
     drop(img);
+    lap("render");
     let bal = trace_balance(&scene, &tracer, &g, 60_000);
+    lap("balance");
+    if start.elapsed().as_secs_f64() > 10.0 {
+        eprintln!(
+            "seed {seed}: slow ({} polygons, {} leaves, {} elements); cumulative: {}",
+            scene.polygons.len(),
+            g.stats.leaf_nodes,
+            l.stats.elements,
+            laps.join(", ")
+        );
+    }
+    if std::env::var("SOAK_DETAIL").is_ok() {
+        for (id, p) in scene.polygons.iter().enumerate() {
+            let (h, t) = (
+                bal.incident_per_polygon[id][0],
+                bal.front_per_polygon[id][0],
+            );
+            if (h - t).abs() > 1e-3 * bal.emitted[0] {
+                eprintln!(
+                    "seed {seed} polygon {id}: solver {h:.4}, traced {t:.4}, normal {:.2?}, centroid {:.2?}, area {:.3}, rho {:.2}, E {:.2}, {} leaves",
+                    p.normal(),
+                    p.centroid,
+                    p.area,
+                    p.material.reflectance[0],
+                    p.material.emission[0],
+                    g.tree(id).unwrap().leaves().count()
+                );
+            }
+        }
+    }
     Ok(Outcome {
         polygons: scene.polygons.len(),
         leaves: g.stats.leaf_nodes,
         elements: l.stats.elements,
         energy_error: Some(bal.error()),
+        energy_detail: format!(
+            "{kind:?}, {} polygons, {} leaves; per channel {:.1e}/{:.1e}/{:.1e}; red: emitted {:.4}, \
+             absorbed {:.4}, back {:.4}, escaped {:.4}; arriving at front faces: solver {:.4}, traced {:.4}",
+            scene.polygons.len(),
+            g.stats.leaf_nodes,
+            channel_error(&bal, 0),
+            channel_error(&bal, 1),
+            channel_error(&bal, 2),
+            bal.emitted[0],
+            bal.absorbed[0],
+            bal.back[0],
+            bal.escaped[0],
+            bal.incident[0],
+            bal.front[0]
+        ),
         seconds: start.elapsed().as_secs_f64(),
     })
+}
+
+fn channel_error(b: &crate::energy::Balance, c: usize) -> f64 {
+    (b.absorbed[c] + b.back[c] + b.escaped[c] - b.emitted[c]) / b.emitted[c]
+}
+
+/// The accuracy preset: `SOAK_ACCURACY` (low, medium, high), default low.
+fn accuracy() -> Accuracy {
+    std::env::var("SOAK_ACCURACY")
+        .ok()
+        .and_then(|a| Accuracy::parse(&a))
+        .unwrap_or(Accuracy::Low)
 }
 
 /// Peak resident memory of this process (VmHWM, kB).
@@ -300,6 +415,8 @@ fn soak_random_scenes_through_the_whole_pipeline() {
     let mut worst = (0.0f64, first);
     let mut slowest = (0.0f64, first);
     let (mut budget, mut polygons, mut leaves, mut elements) = (0, 0, 0, 0);
+    let mut energy: Vec<f64> = Vec::new();
+    let mut other_failures = 0usize;
     // Panics are caught and reported by seed; keep the default hook's
     // message (it names the location) but not a backtrace per scene.
     for seed in first..first + count {
@@ -313,28 +430,52 @@ fn soak_random_scenes_through_the_whole_pipeline() {
                 }
                 match o.energy_error {
                     Some(e) => {
+                        energy.push(e);
                         if e > worst.0 {
                             worst = (e, seed);
                         }
                         if !(e <= 0.01) {
-                            failures.push(format!("seed {seed}: energy balance off by {e:.3e}"));
+                            failures.push(format!(
+                                "seed {seed}: energy balance off by {e:.3e} ({})",
+                                o.energy_detail
+                            ));
                         }
                     }
                     None => budget += 1,
                 }
             }
-            Ok(Err(e)) => failures.push(format!("seed {seed}: {e}")),
+            Ok(Err(e)) => {
+                other_failures += 1;
+                failures.push(format!("seed {seed}: {e}"));
+            }
             Err(p) => {
                 let msg = p
                     .downcast_ref::<String>()
                     .cloned()
                     .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
                     .unwrap_or_default();
+                other_failures += 1;
                 failures.push(format!("seed {seed}: panic: {msg}"));
             }
         }
     }
     let peak = peak_rss_kb();
+    energy.sort_by(f64::total_cmp);
+    let pct = |q: f64| {
+        energy
+            .get(((energy.len() as f64 - 1.0) * q).round() as usize)
+            .copied()
+            .unwrap_or(0.0)
+    };
+    eprintln!(
+        "soak: energy balance over {} solved scenes: median {:.2e}, 90th percentile {:.2e}, \
+         within 0.5 % {}, within 1 % {}; {other_failures} panics or stage errors",
+        energy.len(),
+        pct(0.5),
+        pct(0.9),
+        energy.iter().filter(|&&e| e <= 0.005).count(),
+        energy.iter().filter(|&&e| e <= 0.01).count(),
+    );
     eprintln!(
         "soak: {count} scenes (seeds {first}..{}) in {:.1} s; {polygons} polygons, {leaves} leaves, \
          {elements} elements; {budget} stopped at a budget; worst energy balance {:.3e} (seed {}); \
