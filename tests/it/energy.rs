@@ -167,6 +167,10 @@ pub fn escaped_to_opening(
     b
 }
 
+/// What one leaf's rays found: power escaped, onto back faces and onto
+/// front faces, and the front-face power per receiving polygon.
+type LeafRays = ([Spectrum; 3], Vec<(usize, Spectrum)>);
+
 /// Where the light leaving each leaf goes, by stratified cosine-weighted
 /// rays (about `rays` in all, shared by leaves in proportion to their
 /// power, at least 64 each): escaped, onto a back face or onto a front face.
@@ -184,7 +188,7 @@ pub fn trace_balance(scene: &Scene, tracer: &Tracer, g: &GlobalSolution, rays: u
         .collect();
     let total: f64 = jobs.iter().map(|j| j.2).sum();
     let reach = 1e3 * scene.size();
-    let per_leaf: Vec<([Spectrum; 3], Vec<(usize, Spectrum)>)> = jobs
+    let per_leaf: Vec<LeafRays> = jobs
         .par_iter()
         .map(|&(id, leaf, power)| {
             let tree = g.tree(id).unwrap();

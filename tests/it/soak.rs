@@ -14,7 +14,8 @@
 //!
 //! Last run (seeds 0..500, low accuracy): 740 s, 10,409 polygons, 221,314
 //! leaves, 841,963 elements; no panic, no stage error, no budget stop;
-//! peak memory (VmHWM) 144.5 MB; slowest scene 204 s (seed 421). The
+//! peak memory (VmHWM) 144.5 MB; slowest scene 204 s (seed 421: 125 s
+//! of it alone, all in the local pass, for 2,003 elements). The
 //! energy promise is *not* met: median imbalance 1.8 %, 90th percentile
 //! 5.7 %, worst 24.9 % (seed 239, a scene the pass left at one leaf per
 //! polygon); 161 of 500 within 1 %, 82 within 0.5 %. The solver almost
@@ -434,7 +435,7 @@ fn soak_random_scenes_through_the_whole_pipeline() {
                         if e > worst.0 {
                             worst = (e, seed);
                         }
-                        if !(e <= 0.01) {
+                        if e.is_nan() || e > 0.01 {
                             failures.push(format!(
                                 "seed {seed}: energy balance off by {e:.3e} ({})",
                                 o.energy_detail
