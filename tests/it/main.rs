@@ -2,10 +2,13 @@
 //! acceptance harness.
 
 mod disc;
+mod energy;
 mod global;
 mod local;
 mod obj;
 mod reliability;
 mod render;
+mod scenes;
 mod scripts;
+mod soak;
 mod trace;
