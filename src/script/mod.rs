@@ -179,11 +179,16 @@ impl ScriptContext {
         self.inner.settings.quiet
     }
 
-    /// Writes one line of script output.
+    /// Writes one line of script output. A closed standard output (the
+    /// reader of `penumbra run … | head` went away) drops the line instead
+    /// of panicking as `println!` would.
     pub fn print(&self, s: &str) {
         match &self.inner.settings.output {
             Some(f) => f(s),
-            None => println!("{s}"),
+            None => {
+                use std::io::Write;
+                let _ = writeln!(std::io::stdout().lock(), "{s}");
+            }
         }
     }
 }

@@ -498,6 +498,29 @@ fn penumbra_cmd(dir: &Path) -> Command {
     c
 }
 
+#[test]
+fn print_to_a_closed_pipe_does_not_panic() {
+    // `penumbra run script | head -1`: the reader leaves after one line.
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("lines.rhai");
+    std::fs::write(&file, "for i in 0..20000 { print(`line ${i}`); }\n").unwrap();
+    let mut child = penumbra_cmd(dir.path())
+        .arg("run")
+        .arg(&file)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = [0u8; 4];
+    let mut out = child.stdout.take().unwrap();
+    std::io::Read::read_exact(&mut out, &mut first).unwrap();
+    drop(out);
+    let o = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "stderr: {stderr}");
+    assert!(!stderr.contains("panicked"), "stderr: {stderr}");
+}
+
 /// Runs `penumbra FLAGS run file`; (exit code, stderr).
 fn cli(dir: &Path, flags: &[&str], file: &Path) -> (i32, String) {
     let o = penumbra_cmd(dir)
