@@ -545,6 +545,7 @@ pub fn global_pass_with_links(
 /// visible link that can deliver at least `significant` radiosity
 /// (ρ B_max F_max); returns how many. Refinement needs only a coarse V to
 /// classify; the gather needs an accurate one.
+#[allow(clippy::too_many_arguments)]
 fn resample_visibility(
     scene: &Scene,
     tracer: &Tracer,
@@ -723,6 +724,7 @@ fn refine_all(
 /// changes, the error left after a change d is about d·r/(1 − r). Stopping
 /// on d alone left 20 % of the Cornell box's interreflection unconverged
 /// (r ≈ 0.7 there; measured against Mitsuba 3).
+#[allow(clippy::too_many_arguments)]
 fn solve_all(
     hierarchy: &mut Hierarchy,
     rows: &mut [Option<Vec<solve::LeafRow>>],
