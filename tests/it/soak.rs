@@ -12,13 +12,15 @@
 //! and `SOAK_DETAIL` (per-polygon arrivals) are probes for the energy
 //! balance.
 //!
-//! Last run (seeds 0..500, low accuracy): 740 s, 10,409 polygons, 221,314
-//! leaves, 841,963 elements; no panic, no stage error, no budget stop;
-//! peak memory (VmHWM) 144.5 MB; slowest scene 204 s (seed 421: 125 s
-//! of it alone, all in the local pass, for 2,003 elements). The
+//! Last run (seeds 0..500, low accuracy, main after session 3): 126 s,
+//! 10,409 polygons, 223,393 leaves, 846,002 elements; no panic, no stage
+//! error, one scene stopped at a budget; peak memory (VmHWM) 96.9 MB;
+//! slowest scene 13.7 s (seed 390; seed 421, 125 s before method C/D
+//! dropped i_overlay, now 0.4 s). The
 //! energy promise is *not* met: median imbalance 1.8 %, 90th percentile
-//! 5.7 %, worst 24.9 % (seed 239, a scene the pass left at one leaf per
-//! polygon); 161 of 500 within 1 %, 82 within 0.5 %. The solver almost
+//! 5.3 %, worst 23.2 % (seed 125); 159 of 499 within 1 %, 90 within 0.5 %
+//! (the run before: worst 24.9 %, seed 239, a scene the pass left at one
+//! leaf per polygon). The solver almost
 //! always delivers less light than the rays say. Not the cause: visibility
 //! rays (16 → 1,024 changes seeds 2, 3 and 239 by < 0.6 points), tolerance
 //! (0.05 instead of the preset: seed 2 stays at 2.9 %, 10,701 leaves),
