@@ -418,9 +418,8 @@ pub fn global_pass_with_links(
     // The first solve uses the initial links only; it gives the oracle real
     // source radiosities and fixes the radiometric scale of ε.
     let mut rows: Vec<Option<Vec<solve::LeafRow>>> = vec![None; n];
-    let t1 = Instant::now();
     let bootstrap = ToleranceScale::Exitance(scene.brightest_exitance());
-    let (sweeps, change) = solve_all(
+    solve_all(
         &mut hierarchy,
         &mut rows,
         &reflectance,
@@ -429,10 +428,8 @@ pub fn global_pass_with_links(
         min_area,
         options,
         control,
+        &mut stats,
     )?;
-    stats.seconds_solve += t1.elapsed().as_secs_f64();
-    stats.solve_sweeps += sweeps;
-    stats.final_change = change;
     let scale = ToleranceScale::of(&hierarchy, &emission).unwrap_or(bootstrap);
     let epsilon = tolerance * scale.value();
     let solve_threshold = options.solve_fraction * scale.value();
@@ -456,8 +453,7 @@ pub fn global_pass_with_links(
         if !changed {
             break;
         }
-        let t1 = Instant::now();
-        let (sweeps, change) = solve_all(
+        solve_all(
             &mut hierarchy,
             &mut rows,
             &reflectance,
@@ -466,10 +462,8 @@ pub fn global_pass_with_links(
             min_area,
             options,
             control,
+            &mut stats,
         )?;
-        stats.seconds_solve += t1.elapsed().as_secs_f64();
-        stats.solve_sweeps += sweeps;
-        stats.final_change = change;
         control.progress("global pass", stats.refinement_iterations as u64, None);
     }
     let t2 = Instant::now();
@@ -485,8 +479,7 @@ pub fn global_pass_with_links(
     )?;
     stats.seconds_refine += t2.elapsed().as_secs_f64();
     if stats.visibility_resampled > 0 {
-        let t1 = Instant::now();
-        let (sweeps, change) = solve_all(
+        solve_all(
             &mut hierarchy,
             &mut rows,
             &reflectance,
@@ -495,10 +488,8 @@ pub fn global_pass_with_links(
             min_area,
             options,
             control,
+            &mut stats,
         )?;
-        stats.seconds_solve += t1.elapsed().as_secs_f64();
-        stats.solve_sweeps += sweeps;
-        stats.final_change = change;
     }
     stats.converged = stats.final_change <= solve_threshold;
     // The final report (done = total) ends the stage's spinner.
@@ -562,11 +553,7 @@ fn resample_visibility(
     let outlines: Vec<Vec<Vec<crate::geom::DVec3>>> = hierarchy
         .trees
         .par_iter()
-        .map(|t| {
-            (0..t.nodes.len())
-                .map(|i| t.world_outline(i as NodeIndex))
-                .collect()
-        })
+        .map(Tree::world_outlines)
         .collect();
     let b_max: Vec<Vec<Spectrum>> = hierarchy
         .trees
@@ -718,7 +705,8 @@ fn refine_all(
 }
 
 /// Gather/push–pull sweeps until the estimated remaining error is below
-/// `threshold`; returns (sweeps, that estimate).
+/// `threshold`; adds the sweeps and seconds to `stats` and records that
+/// estimate as its final change.
 ///
 /// Jacobi converges geometrically: with r the ratio of successive largest
 /// changes, the error left after a change d is about d·r/(1 − r). Stopping
@@ -734,7 +722,9 @@ fn solve_all(
     min_area: f64,
     options: &GlobalOptions,
     control: &Control,
-) -> Result<(usize, f64), GlobalError> {
+    stats: &mut GlobalStats,
+) -> Result<(), GlobalError> {
+    let start = Instant::now();
     // Rows are cached between solves: only trees whose nodes or links
     // changed are rebuilt (most trees keep theirs across iterations).
     if rows.iter().any(Option::is_none) {
@@ -782,5 +772,8 @@ fn solve_all(
             break;
         }
     }
-    Ok((sweeps, remaining.min(f64::MAX).max(change)))
+    stats.seconds_solve += start.elapsed().as_secs_f64();
+    stats.solve_sweeps += sweeps;
+    stats.final_change = remaining.min(f64::MAX).max(change);
+    Ok(())
 }

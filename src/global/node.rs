@@ -120,6 +120,13 @@ impl Tree {
             .collect()
     }
 
+    /// Every node's outline in world coordinates, indexed by node.
+    pub fn world_outlines(&self) -> Vec<Vec<DVec3>> {
+        (0..self.nodes.len())
+            .map(|i| self.world_outline(i as NodeIndex))
+            .collect()
+    }
+
     /// Whether `Subdivide` may split this leaf (area at least `min_area`).
     pub fn can_split(&self, node: NodeIndex, min_area: f64) -> bool {
         let n = &self.nodes[node as usize];

@@ -114,11 +114,7 @@ impl<'a> Shader<'a> {
                 .hierarchy
                 .trees
                 .iter()
-                .map(|t| {
-                    (0..t.nodes.len())
-                        .map(|i| t.world_outline(i as NodeIndex))
-                        .collect()
-                })
+                .map(Tree::world_outlines)
                 .collect()
         };
         Shader {
@@ -328,13 +324,8 @@ impl<'a> Shader<'a> {
             // receiver node: the source is entirely visible from x, so the
             // exact visible form factor is the unoccluded one, with no
             // shaft query of our own (most of method C's links).
-            let tree = self.tree(l.source.polygon)?;
-            let outline = self
-                .outlines
-                .get(l.source.polygon)?
-                .get(l.source.node as usize)?;
             self.counters.visibility.fetch_add(1, Ordering::Relaxed);
-            let f = point_polygon(x, n, outline, tree.frame.n);
+            let f = self.point_factor(l.source, x, n)?;
             return Some(Transfer {
                 fv: f,
                 f,
@@ -376,13 +367,8 @@ impl<'a> Shader<'a> {
                 averaged: true,
             })
         } else {
-            let tree = self.tree(l.source.polygon)?;
-            let outline = self
-                .outlines
-                .get(l.source.polygon)?
-                .get(l.source.node as usize)?;
             self.counters.form_factors.fetch_add(1, Ordering::Relaxed);
-            let f = point_polygon(x, n, outline, tree.frame.n);
+            let f = self.point_factor(l.source, x, n)?;
             Some(Transfer {
                 fv: f * l.v,
                 f,
@@ -391,6 +377,13 @@ impl<'a> Shader<'a> {
                 averaged: false,
             })
         }
+    }
+
+    /// The unoccluded point form factor from `x` (normal `n`) to node `s`.
+    fn point_factor(&self, s: NodeRef, x: DVec3, n: DVec3) -> Option<f64> {
+        let tree = self.tree(s.polygon)?;
+        let outline = self.outlines.get(s.polygon)?.get(s.node as usize)?;
+        Some(point_polygon(x, n, outline, tree.frame.n))
     }
 
     /// Whether `l` qualifies for its stored average (see
