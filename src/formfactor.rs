@@ -558,15 +558,84 @@ pub fn node_visibility(
     // (gallery: 96 % of the pairs). Only pairs whose rays all pass need the
     // shaft's proof that nothing at all is in the way.
     let n = rays.max(1);
+    let sample = ray_visibility(tracer, receiver, source, n, seed);
+    if sample.open == n
+        && !tracer.shaft_any(receiver.outline, source.outline, &ignore, |c| {
+            scene
+                .polygons
+                .get(c)
+                .is_none_or(|poly| !separated(poly, receiver, source, eps))
+        })
+    {
+        return VisibilityEstimate::FULL;
+    }
+    if sample.open == 0 {
+        VisibilityEstimate {
+            class: Visibility::Occluded,
+            v: 0.0,
+            v_min: 0.0,
+            v_max: 0.0,
+            rays: n,
+        }
+    } else {
+        VisibilityEstimate {
+            class: Visibility::Partial,
+            v: sample.fraction(n),
+            v_min: 0.0,
+            v_max: 1.0,
+            rays: n,
+        }
+    }
+}
+
+/// What [`ray_visibility`] found.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RaySample {
+    /// Unblocked rays.
+    pub open: u32,
+    /// Kernel weight of the unblocked rays.
+    pub w_open: f64,
+    /// Kernel weight of all rays.
+    pub w_all: f64,
+}
+
+impl RaySample {
+    /// The kernel-weighted visible fraction (the plain fraction when every
+    /// pair is grazing).
+    pub fn fraction(&self, rays: u32) -> f64 {
+        if self.w_all > 0.0 {
+            self.w_open / self.w_all
+        } else {
+            f64::from(self.open) / f64::from(rays.max(1))
+        }
+    }
+}
+
+/// `rays` stratified rays between two nodes, each weighted by the
+/// point-to-point kernel K = cos θ_r cos θ_s / r², ignoring the two nodes'
+/// own polygons.
+///
+/// V is then the ratio of unblocked to total weight, an estimator of
+/// ∫∫K·V / ∫∫K: the plain fraction weights far, grazing pairs like near,
+/// facing ones, which on the Cornell box's ceiling biased V low by several
+/// per cent.
+pub fn ray_visibility(
+    tracer: &Tracer,
+    receiver: VisNode<'_>,
+    source: VisNode<'_>,
+    rays: u32,
+    seed: u64,
+) -> RaySample {
+    let ignore = [receiver.polygon, source.polygon];
+    let n = rays.max(1);
     let mut rng = SplitMix64::new(seed);
     let side = (n as f64).sqrt().ceil().max(1.0) as u32;
     let strata = side * side;
-    // V is the kernel-weighted fraction of unblocked ray pairs (a ratio
-    // estimator of ∫∫K·V / ∫∫K with K = cos θ_r cos θ_s / r²): the plain
-    // fraction weights far, grazing pairs like near, facing ones, which on
-    // the Cornell box's ceiling biased V low by several per cent.
-    let mut open = 0u32;
-    let (mut w_open, mut w_all) = (0.0f64, 0.0f64);
+    let mut out = RaySample {
+        open: 0,
+        w_open: 0.0,
+        w_all: 0.0,
+    };
     for k in 0..n {
         // Receiver stratum k, source stratum a coprime stride away, so pairs
         // decorrelate without another random permutation.
@@ -581,43 +650,13 @@ pub fn node_visibility(
         } else {
             0.0
         };
-        w_all += w;
+        out.w_all += w;
         if !tracer.occluded(pr, ps, &ignore) {
-            open += 1;
-            w_open += w;
+            out.open += 1;
+            out.w_open += w;
         }
     }
-    if open == n
-        && !tracer.shaft_any(receiver.outline, source.outline, &ignore, |c| {
-            scene
-                .polygons
-                .get(c)
-                .is_none_or(|poly| !separated(poly, receiver, source, eps))
-        })
-    {
-        return VisibilityEstimate::FULL;
-    }
-    if open == 0 {
-        VisibilityEstimate {
-            class: Visibility::Occluded,
-            v: 0.0,
-            v_min: 0.0,
-            v_max: 0.0,
-            rays: n,
-        }
-    } else {
-        VisibilityEstimate {
-            class: Visibility::Partial,
-            v: if w_all > 0.0 {
-                w_open / w_all
-            } else {
-                open as f64 / n as f64
-            },
-            v_min: 0.0,
-            v_max: 1.0,
-            rays: n,
-        }
-    }
+    out
 }
 
 /// True when polygon `c` provably cannot block a segment from a point of `r`
@@ -674,24 +713,25 @@ pub fn sample_convex(points: &[DVec3], u: f64, v: f64) -> DVec3 {
         return points[0];
     }
     let o = points[0];
-    let areas: Vec<f64> = (1..k - 1)
-        .map(|i| (points[i] - o).cross(points[i + 1] - o).length())
-        .collect();
-    let total: f64 = areas.iter().sum();
+    // Twice over the fan rather than a Vec of its areas: this runs for
+    // every visibility ray, and the allocation was most of its cost.
+    let area = |i: usize| (points[i] - o).cross(points[i + 1] - o).length();
+    let total: f64 = (1..k - 1).map(area).sum();
     if total <= 0.0 {
         return o;
     }
     let mut target = u.clamp(0.0, 1.0) * total;
-    let mut t = areas.len() - 1;
-    for (i, &a) in areas.iter().enumerate() {
-        if target <= a || i == areas.len() - 1 {
-            t = i;
+    let (mut t, mut at) = (k - 3, 0.0);
+    for i in 1..k - 1 {
+        let a = area(i);
+        if target <= a || i == k - 2 {
+            (t, at) = (i - 1, a);
             break;
         }
         target -= a;
     }
-    let uu = if areas[t] > 0.0 {
-        (target / areas[t]).clamp(0.0, 1.0)
+    let uu = if at > 0.0 {
+        (target / at).clamp(0.0, 1.0)
     } else {
         0.5
     };

@@ -36,6 +36,7 @@ mod stats;
 
 pub use link::{Link, LinkEnd, NodeIndex, NodeRef, estimate_link, estimate_visibility};
 pub use node::{Node, Subdivision, Tree};
+pub use solve::SOURCE_DESCENT;
 pub use stats::GlobalStats;
 
 use crate::control::{Cancelled, Control};
@@ -426,6 +427,10 @@ pub fn global_pass_with_links(
         &emission,
         options.solve_fraction * bootstrap.value(),
         min_area,
+        solve::Descent {
+            tracer,
+            threshold: f64::INFINITY,
+        },
         options,
         control,
         &mut stats,
@@ -433,6 +438,10 @@ pub fn global_pass_with_links(
     let scale = ToleranceScale::of(&hierarchy, &emission).unwrap_or(bootstrap);
     let epsilon = tolerance * scale.value();
     let solve_threshold = options.solve_fraction * scale.value();
+    let descent = solve::Descent {
+        tracer,
+        threshold: solve::SOURCE_DESCENT * epsilon,
+    };
     for _ in 0..options.max_iterations {
         control.check()?;
         let t0 = Instant::now();
@@ -460,6 +469,7 @@ pub fn global_pass_with_links(
             &emission,
             solve_threshold,
             min_area,
+            descent,
             options,
             control,
             &mut stats,
@@ -478,7 +488,22 @@ pub fn global_pass_with_links(
         control,
     )?;
     stats.seconds_refine += t2.elapsed().as_secs_f64();
-    if stats.visibility_resampled > 0 {
+    // Rows descend sources by the radiosities of the solve before them
+    // (solve::SOURCE_DESCENT); rows cached since an early iteration saw
+    // sources still dark, so the last solve descends every row again (the
+    // geometric factors, most of a row's cost, are kept).
+    {
+        let snapshot = refine::Snapshot::take(&hierarchy.trees, min_area);
+        hierarchy
+            .trees
+            .par_iter()
+            .zip(rows.par_iter_mut())
+            .enumerate()
+            .for_each(|(p, (t, r))| {
+                if let Some(r) = r {
+                    solve::redescend(t, reflectance[p], r, &snapshot, descent);
+                }
+            });
         solve_all(
             &mut hierarchy,
             &mut rows,
@@ -486,6 +511,7 @@ pub fn global_pass_with_links(
             &emission,
             solve_threshold,
             min_area,
+            descent,
             options,
             control,
             &mut stats,
@@ -720,6 +746,7 @@ fn solve_all(
     emission: &[Spectrum],
     threshold: f64,
     min_area: f64,
+    descent: solve::Descent<'_>,
     options: &GlobalOptions,
     control: &Control,
     stats: &mut GlobalStats,
@@ -735,7 +762,9 @@ fn solve_all(
             .zip(rows.par_iter_mut())
             .enumerate()
             .filter(|(_, (_, r))| r.is_none())
-            .for_each(|(p, (t, r))| *r = Some(solve::leaf_rows(t, reflectance[p], &snapshot)));
+            .for_each(|(p, (t, r))| {
+                *r = Some(solve::leaf_rows(t, reflectance[p], &snapshot, descent))
+            });
     }
     let mut change = f64::INFINITY;
     let mut remaining = f64::INFINITY;

@@ -15,6 +15,22 @@
 //! are those of its own region (1 in a closed scene) and energy is still
 //! conserved (the leaf weights integrate to the link's F over A).
 //!
+//! # Non-uniform sources
+//!
+//! A link gathers its source node's *area* average, but a receiver sees
+//! the source's parts weighted by its kernel and visibility: a lamp above a
+//! floor faces the floor's bright spot, a ceiling behind a box cannot see
+//! the box's shadow on the floor. Within the tolerance the refinement
+//! accepts, these correlations were a systematic deficit (a lamp receiving
+//! 40 % less than traced rays say; 1.8 % of the power missing in a median
+//! random room). So a row term whose source still varies, ρ·c·(B_max −
+//! B_min) > [`SOURCE_DESCENT`]·ε, is split over the source's children in
+//! proportion to their point form factors from the leaf's centre (times
+//! their ray visibility when the link is partial), recursively. The term's
+//! coefficient c is kept, so uniform sources and the node-level balance
+//! are unchanged; only which radiosity it multiplies moves. The local pass
+//! descends the same way ([`crate::local`], method B).
+//!
 //! The coefficients are built once per solve ([`leaf_rows`]); a sweep is then
 //! a sparse product (Jacobi: every leaf reads the previous sweep's source
 //! radiosities, so the order of polygons does not matter), followed by a
@@ -24,9 +40,31 @@ use super::link::{Link, NodeIndex, NodeRef};
 use super::node::Tree;
 use super::refine::Snapshot;
 use crate::formfactor::{
-    Visibility, centroid3, node_to_node, point_polygon, polygon_mean, separated_by,
+    VisNode, Visibility, centroid3, node_to_node, point_polygon, polygon_mean, ray_visibility,
+    seed_from, separated_by,
 };
 use crate::geom::DVec3;
+use crate::trace::Tracer;
+
+/// A row term is split over its source's children when ρ·c·(B_max − B_min)
+/// exceeds this fraction of ε (see the module doc). At 0.05 the open box's
+/// floor tiles still gathered 2–10 % too little from the walls; at 0.01,
+/// 1–5 %, for 0.1 s more on the gallery.
+pub const SOURCE_DESCENT: f64 = 0.01;
+
+/// Rays per child when a partially visible term descends.
+const DESCENT_RAYS: u32 = 8;
+
+/// Rays per leaf visibility estimate of an ancestor's partial link.
+const LEAF_RAYS: u32 = 32;
+
+/// How rows descend non-uniform sources.
+#[derive(Clone, Copy)]
+pub(crate) struct Descent<'a> {
+    pub tracer: &'a Tracer,
+    /// Absolute threshold on ρ·c·(B_max − B_min); infinite: never descend.
+    pub threshold: f64,
+}
 
 /// Whether a vertex of `points` lies on (or behind) the plane through
 /// `origin` with normal `normal`, relative to the polygon's extent.
@@ -50,12 +88,35 @@ use crate::scene::Spectrum;
 pub(crate) struct LeafRow {
     pub leaf: NodeIndex,
     pub terms: Vec<(NodeRef, f64)>,
-    origins: Vec<(NodeIndex, u32, f64)>,
+    origins: Vec<Origin>,
+    /// The (source node, share) parts of every origin, `Origin::parts`
+    /// indexing into it; the shares of one origin add up to 1.
+    parts: Vec<(NodeRef, f64)>,
+}
+
+/// One link's contribution to a row.
+#[derive(Clone, Copy, Debug)]
+struct Origin {
+    /// Node holding the link and the link's index there.
+    node: NodeIndex,
+    link: u32,
+    /// Geometric factor (the link's F evaluated on the leaf).
+    f: f64,
+    /// The leaf's own visibility of the source when the link is partial
+    /// and held by an ancestor (else the link's V is used).
+    v: Option<f64>,
+    /// Range of `LeafRow::parts`.
+    parts: (u32, u32),
 }
 
 /// The gather rows of every leaf of `tree` (none carry terms when the
 /// polygon reflects nothing).
-pub(crate) fn leaf_rows(tree: &Tree, rho: Spectrum, snapshot: &Snapshot) -> Vec<LeafRow> {
+pub(crate) fn leaf_rows(
+    tree: &Tree,
+    rho: Spectrum,
+    snapshot: &Snapshot,
+    descent: Descent<'_>,
+) -> Vec<LeafRow> {
     let reflects = rho.max_channel() > 0.0;
     let normal = tree.frame.n;
     let mut rows = Vec::new();
@@ -77,6 +138,7 @@ pub(crate) fn leaf_rows(tree: &Tree, rho: Spectrum, snapshot: &Snapshot) -> Vec<
             origins.reserve(path.len() + n.links.len());
             let outline = tree.world_outline(i);
             let centre = centroid3(&outline);
+            let mut factors: Vec<(NodeIndex, u32, f64)> = Vec::new();
             for &(a, k) in &path {
                 let link = &tree.nodes[a as usize].links[k as usize];
                 if !may_transfer(link) {
@@ -84,39 +146,91 @@ pub(crate) fn leaf_rows(tree: &Tree, rho: Spectrum, snapshot: &Snapshot) -> Vec<
                 }
                 let src = snapshot.view(link.source);
                 let sn = snapshot.normals[link.source.polygon];
-                // Far sources: the centroid rule (degree 1, error ~
-                // (radius/gap)²: 25 radii keep it near 1e-4); nearer ones
-                // the degree-2 rule.
-                let f = if separated_by(&outline, centre, &src.outline, 25.0) {
-                    point_polygon(centre, normal, &src.outline, sn)
-                } else if touches_plane(&outline, src.outline[0], sn) {
-                    // Next to a shared edge or contact the factor is not
-                    // smooth over the leaf: the graded adaptive rule.
-                    node_to_node(&outline, normal, &src.outline, sn).f
-                } else {
-                    polygon_mean(&outline, normal, |x| {
-                        point_polygon(x, normal, &src.outline, sn)
-                    })
-                };
+                let f = mean_factor(&outline, centre, normal, &src.outline, sn);
                 if f > 0.0 {
-                    origins.push((a, k, f));
+                    factors.push((a, k, f));
                 }
             }
             for (k, link) in n.links.iter().enumerate() {
                 if may_transfer(link) && link.f > 0.0 {
-                    origins.push((i, k as u32, link.f));
+                    factors.push((i, k as u32, link.f));
                 }
             }
+            origins.extend(factors.into_iter().map(|(a, k, f)| Origin {
+                node: a,
+                link: k,
+                f,
+                v: None,
+                parts: (0, 0),
+            }));
         }
         let mut row = LeafRow {
             leaf: i,
-            terms: Vec::with_capacity(origins.len()),
+            terms: Vec::new(),
             origins,
+            parts: Vec::new(),
         };
+        if reflects {
+            fill_parts(tree, rho, &mut row, snapshot, descent);
+        }
         fill_terms(tree, &mut row);
         rows.push(row);
     }
     rows
+}
+
+/// Recomputes the source parts (and leaf visibilities) of every row from
+/// the radiosities in `snapshot`, keeping the geometric factors: rows
+/// cached since an early iteration descended sources that were still dark.
+pub(crate) fn redescend(
+    tree: &Tree,
+    rho: Spectrum,
+    rows: &mut [LeafRow],
+    snapshot: &Snapshot,
+    descent: Descent<'_>,
+) {
+    if rho.max_channel() <= 0.0 {
+        return;
+    }
+    for row in rows {
+        fill_parts(tree, rho, row, snapshot, descent);
+    }
+}
+
+/// Fills the parts and own visibilities of `row`'s origins, then its terms.
+fn fill_parts(
+    tree: &Tree,
+    rho: Spectrum,
+    row: &mut LeafRow,
+    snapshot: &Snapshot,
+    descent: Descent<'_>,
+) {
+    let i = row.leaf;
+    let outline = tree.world_outline(i);
+    let receiver = ReceiverLeaf {
+        node: NodeRef {
+            polygon: tree.polygon,
+            node: i,
+        },
+        outline: &outline,
+        centre: centroid3(&outline),
+        normal: tree.frame.n,
+        rho: rho.max_channel(),
+    };
+    row.parts.clear();
+    for o in &mut row.origins {
+        let link = &tree.nodes[o.node as usize].links[o.link as usize];
+        o.v = if o.node != i {
+            leaf_visibility(&receiver, link, o.f, snapshot, descent)
+        } else {
+            None
+        };
+        let start = row.parts.len() as u32;
+        let c = o.f * o.v.unwrap_or(link.v);
+        descend(&receiver, link, c, snapshot, descent, &mut row.parts);
+        o.parts = (start, row.parts.len() as u32);
+    }
+    fill_terms(tree, row);
 }
 
 /// Whether a link can carry light now or after its visibility is
@@ -127,10 +241,183 @@ fn may_transfer(link: &Link) -> bool {
 
 fn fill_terms(tree: &Tree, row: &mut LeafRow) {
     row.terms.clear();
-    row.terms.extend(row.origins.iter().map(|&(a, k, f)| {
-        let link = &tree.nodes[a as usize].links[k as usize];
-        (link.source, f * link.v)
-    }));
+    for o in &row.origins {
+        let link = &tree.nodes[o.node as usize].links[o.link as usize];
+        let c = o.f * o.v.unwrap_or(link.v);
+        let parts = &row.parts[o.parts.0 as usize..o.parts.1 as usize];
+        row.terms
+            .extend(parts.iter().map(|&(source, share)| (source, c * share)));
+    }
+}
+
+/// The receiving leaf a row is built for.
+struct ReceiverLeaf<'a> {
+    node: NodeRef,
+    outline: &'a [DVec3],
+    centre: DVec3,
+    normal: DVec3,
+    /// Largest reflectance channel.
+    rho: f64,
+}
+
+/// The point form factor from a leaf (`outline`, `centre`, `normal`) to a
+/// source outline, averaged over the leaf.
+fn mean_factor(
+    outline: &[DVec3],
+    centre: DVec3,
+    normal: DVec3,
+    source: &[DVec3],
+    source_normal: DVec3,
+) -> f64 {
+    if separated_by(outline, centre, source, 25.0) {
+        // Far: the centroid rule (degree 1, error ~ (radius/gap)²: 25 radii
+        // keep it near 1e-4).
+        point_polygon(centre, normal, source, source_normal)
+    } else if touches_plane(outline, source[0], source_normal) {
+        // Next to a shared edge or contact the factor is not smooth over
+        // the leaf: the graded adaptive rule.
+        node_to_node(outline, normal, source, source_normal).f
+    } else {
+        polygon_mean(outline, normal, |x| {
+            point_polygon(x, normal, source, source_normal)
+        })
+    }
+}
+
+/// The leaf's mean point form factor to a part of a source, as cheaply as
+/// a share needs it: only ratios of two are used, so the centroid rule
+/// from four radii away and the degree-2 rule nearer (the graded rule of
+/// [`mean_factor`] next to shared edges made descending rows six times
+/// slower for a few tenths of a per cent).
+fn share_factor(leaf: &ReceiverLeaf<'_>, source: &[DVec3], source_normal: DVec3) -> f64 {
+    if separated_by(leaf.outline, leaf.centre, source, 4.0) {
+        point_polygon(leaf.centre, leaf.normal, source, source_normal)
+    } else {
+        polygon_mean(leaf.outline, leaf.normal, |x| {
+            point_polygon(x, leaf.normal, source, source_normal)
+        })
+    }
+}
+
+/// The visibility of `link`'s source from the leaf itself, when the link
+/// is partial, held by an ancestor, and carries enough light for the
+/// difference to matter (ρ·f·B_max above the descent threshold).
+///
+/// A link's V is the average over its receiver node; a leaf of that node
+/// can see much more or much less (the footprint of a box on a floor sees
+/// nothing), and with the ancestor's V the leaf's row sums would not be its
+/// own.
+fn leaf_visibility(
+    leaf: &ReceiverLeaf<'_>,
+    link: &Link,
+    f: f64,
+    snapshot: &Snapshot,
+    descent: Descent<'_>,
+) -> Option<f64> {
+    if link.visibility != Visibility::Partial {
+        return None;
+    }
+    let view = snapshot.view(link.source);
+    if leaf.rho * f * view.b_max.max_channel() <= descent.threshold {
+        return None;
+    }
+    let seed = seed_from(&[
+        leaf.node.polygon as u64,
+        u64::from(leaf.node.node),
+        link.source.polygon as u64,
+        u64::from(link.source.node),
+        0x1eaf,
+    ]);
+    let rays = ray_visibility(
+        descent.tracer,
+        VisNode {
+            polygon: leaf.node.polygon,
+            outline: leaf.outline,
+            normal: leaf.normal,
+        },
+        VisNode {
+            polygon: link.source.polygon,
+            outline: &view.outline,
+            normal: snapshot.normals[link.source.polygon],
+        },
+        LEAF_RAYS,
+        seed,
+    );
+    Some(rays.fraction(LEAF_RAYS))
+}
+
+/// Splits the term of `link` (coefficient `c` on the leaf) over the
+/// parts of its source it should gather from (module doc, "Non-uniform
+/// sources"), appending (node, share) pairs whose shares add up to 1.
+fn descend(
+    leaf: &ReceiverLeaf<'_>,
+    link: &Link,
+    c: f64,
+    snapshot: &Snapshot,
+    descent: Descent<'_>,
+    parts: &mut Vec<(NodeRef, f64)>,
+) {
+    let sn = snapshot.normals[link.source.polygon];
+    let mut stack = vec![(link.source, 1.0f64)];
+    while let Some((s, share)) = stack.pop() {
+        let view = snapshot.view(s);
+        let spread = (view.b_max - view.b_min).max_channel();
+        let children = match view.children {
+            Some(ch) if leaf.rho * c * share * spread > descent.threshold => ch,
+            _ => {
+                parts.push((s, share));
+                continue;
+            }
+        };
+        let weights = children.map(|child| {
+            let cref = NodeRef {
+                polygon: s.polygon,
+                node: child,
+            };
+            let outline = &snapshot.view(cref).outline;
+            // The leaf's mean factor, not its centre's: a large leaf (a
+            // ceiling left whole) sees a source's parts quite differently
+            // from its centre (random rooms: +16 % on such a ceiling).
+            let mut w = share_factor(leaf, outline, sn);
+            if w > 0.0 && link.visibility == Visibility::Partial {
+                let seed = seed_from(&[
+                    leaf.node.polygon as u64,
+                    u64::from(leaf.node.node),
+                    cref.polygon as u64,
+                    u64::from(cref.node),
+                ]);
+                let rays = ray_visibility(
+                    descent.tracer,
+                    VisNode {
+                        polygon: leaf.node.polygon,
+                        outline: leaf.outline,
+                        normal: leaf.normal,
+                    },
+                    VisNode {
+                        polygon: cref.polygon,
+                        outline,
+                        normal: sn,
+                    },
+                    DESCENT_RAYS,
+                    seed,
+                );
+                w *= rays.fraction(DESCENT_RAYS);
+            }
+            (cref, w.max(0.0))
+        });
+        let total = weights[0].1 + weights[1].1;
+        if !(total > 0.0 && total.is_finite()) {
+            // Nothing of either child is seen from the centre (or no ray
+            // got through): keep the node's average.
+            parts.push((s, share));
+            continue;
+        }
+        for &(cref, w) in weights.iter().rev() {
+            if w > 0.0 {
+                stack.push((cref, share * w / total));
+            }
+        }
+    }
 }
 
 /// Recomputes the coefficients of `rows` from the current visibilities of

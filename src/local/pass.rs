@@ -322,12 +322,17 @@ fn mesh_polygon(
 
 impl LocalSolution {
     /// The interpolated radiosity at world point `p` of polygon `id`
-    /// (projected onto its plane); `None` outside the polygon or for an
-    /// unknown id.
+    /// (projected onto its plane), clamped at zero; `None` outside the
+    /// polygon or for an unknown id.
+    ///
+    /// P2 shape functions are negative in places, so next to a steep
+    /// gradient (a lit floor meeting a shadow) the interpolant of
+    /// non-negative values can dip below zero (−9e-5 on a 1,000-vertex
+    /// floor); radiosity cannot, and images and CSVs must not show it.
     pub fn radiosity(&self, id: PolygonId, p: DVec3) -> Option<Spectrum> {
         let s = self.polygons.get(id)?;
         let q = self.frames[id].to_local(p);
-        s.field.eval_at(&s.mesh, q)
+        s.field.eval_at(&s.mesh, q).map(|b| b.max(Spectrum::ZERO))
     }
 
     /// The elements of polygon `id` (empty for an unknown id).
@@ -389,7 +394,7 @@ impl LocalSolution {
                         let b = [1.0 - b1 - b2, b1, b2];
                         let q = p[0] * b[0] + p[1] * b[1] + p[2] * b[2];
                         pos.push(f.to_world(q));
-                        col.push(s.field.eval(t, b));
+                        col.push(s.field.eval(t, b).max(Spectrum::ZERO));
                     }
                 }
                 for i in 0..k {

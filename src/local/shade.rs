@@ -15,7 +15,9 @@ const OUTLINE_NUDGE: f64 = 1e-12;
 
 /// Secondary sources (links with stored visibility) are descended while a
 /// part's radiosity spread, weighted by its point form factor and the
-/// receiver's reflectance, exceeds this fraction of the global pass's ε.
+/// receiver's reflectance, exceeds this fraction of the global pass's ε
+/// (the global pass's gather descends the same way, per leaf, at
+/// [`crate::global::SOURCE_DESCENT`]).
 const SOURCE_DESCENT: f64 = 0.05;
 
 /// How Shade evaluates a point (paper §6).

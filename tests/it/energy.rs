@@ -433,3 +433,52 @@ fn occluder_scene() -> Scene {
     .unwrap();
     s
 }
+
+/// A lamp over a floor receives the light of the floor's bright spot
+/// beneath it: the floor is refined under the lamp, but the link from the
+/// floor's root to the lamp gathers the floor's *average* radiosity unless
+/// the gather descends to the parts the lamp faces (global::solve,
+/// "Non-uniform sources"). Before that the lamp here received 7.1 % less
+/// than rays from the floor's leaves deliver (now 2.4 %), and 40 % less in
+/// one random room of the soak.
+#[test]
+fn a_lamp_gathers_the_bright_spot_it_faces() {
+    let mut s = Scene::new();
+    // A 6 × 6 floor facing up, a 0.4 × 0.4 lamp 0.6 above its centre
+    // facing down (reflecting, so it gathers).
+    s.add_quad(
+        DVec3::new(-3.0, 0.0, -3.0),
+        DVec3::new(0.0, 0.0, 6.0),
+        DVec3::new(6.0, 0.0, 0.0),
+        material(0.7, 0.0),
+    )
+    .unwrap();
+    let lamp = s
+        .add_quad(
+            DVec3::new(-0.2, 0.6, -0.2),
+            DVec3::new(0.4, 0.0, 0.0),
+            DVec3::new(0.0, 0.0, 0.4),
+            material(0.5, 20.0),
+        )
+        .unwrap();
+    assert!(s.polygons[lamp].normal().y < 0.0);
+    let tracer = Tracer::new(&s);
+    let g = solve(&s, &tracer, Accuracy::Low);
+    let b = trace_balance(&s, &tracer, &g, 400_000);
+    let (solver, traced) = (
+        b.incident_per_polygon[lamp][0],
+        b.front_per_polygon[lamp][0],
+    );
+    eprintln!(
+        "lamp: {} floor leaves; incident {solver:.5} (solver), {traced:.5} (rays from the floor)",
+        g.tree(0).unwrap().leaves().count()
+    );
+    assert!(
+        g.tree(0).unwrap().leaves().count() > 4,
+        "the floor is refined"
+    );
+    assert!(
+        (solver - traced).abs() < 0.04 * traced,
+        "lamp incident {solver} vs traced {traced}"
+    );
+}
