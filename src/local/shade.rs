@@ -2,7 +2,7 @@
 //! A–D, and the per-point error bounds of eqs. 2–4.
 
 use super::visible::visible_form_factor;
-use crate::formfactor::{Visibility, point_polygon};
+use crate::formfactor::{VisNode, Visibility, point_polygon, ray_visibility, seed_from};
 use crate::geom::{DVec2, DVec3};
 use crate::global::{GlobalSolution, Link, NodeIndex, NodeRef, Tree};
 use crate::scene::{Polygon, PolygonId, Scene, Spectrum};
@@ -19,6 +19,10 @@ const OUTLINE_NUDGE: f64 = 1e-12;
 /// (the global pass's gather descends the same way, per leaf, at
 /// [`crate::global::SOURCE_DESCENT`]).
 const SOURCE_DESCENT: f64 = 0.05;
+
+/// Rays from a shading point to each part of a descended partially
+/// visible source (see `Shader::stored_visibility_term`).
+const PART_RAYS: u32 = 8;
 
 /// How Shade evaluates a point (paper §6).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
@@ -270,7 +274,8 @@ impl<'a> Shader<'a> {
         let Some(outlines) = self.outlines.get(l.source.polygon) else {
             return Spectrum::ZERO;
         };
-        let mut sum = Spectrum::ZERO;
+        // (part, its point factor)
+        let mut parts: Vec<(NodeIndex, f64)> = Vec::new();
         let mut stack = vec![l.source.node];
         while let Some(i) = stack.pop() {
             let (Some(node), Some(outline)) =
@@ -289,10 +294,61 @@ impl<'a> Shader<'a> {
                     stack.push(b);
                     stack.push(a);
                 }
-                _ => sum += node.radiosity * (f * l.v),
+                _ => parts.push((i, f)),
             }
         }
-        sum
+        let radiosity = |i: NodeIndex| tree.nodes[i as usize].radiosity;
+        let plain = || {
+            parts
+                .iter()
+                .fold(Spectrum::ZERO, |s, &(i, f)| s + radiosity(i) * (f * l.v))
+        };
+        if l.visibility != Visibility::Partial || parts.len() < 2 {
+            return plain();
+        }
+        // A partial link: the parts x cannot see are mostly the dark ones
+        // (a box's footprint, its shadow), so weighting them by their form
+        // factor alone counts that darkness twice, once in V and once in
+        // the average. The parts' shares follow what rays from x see; V
+        // stays the stored one. Cornell box at tolerance 0.1: 7.1 → 6.3 %
+        // from the path tracer (ceiling 0.88 → 0.91 of it at 0.05), for
+        // 12.6 → 17.8 s of method D on the gallery.
+        let (mut f_all, mut w_all) = (0.0, 0.0);
+        let mut weighted = Spectrum::ZERO;
+        for &(i, f) in &parts {
+            let seed = seed_from(&[
+                x.x.to_bits(),
+                x.y.to_bits(),
+                x.z.to_bits(),
+                l.source.polygon as u64,
+                u64::from(i),
+            ]);
+            self.counters.visibility.fetch_add(1, Ordering::Relaxed);
+            let v = ray_visibility(
+                self.tracer,
+                VisNode {
+                    polygon: l.receiver.polygon,
+                    outline: &[x],
+                    normal: n,
+                },
+                VisNode {
+                    polygon: l.source.polygon,
+                    outline: &outlines[i as usize],
+                    normal: tree.frame.n,
+                },
+                PART_RAYS,
+                seed,
+            )
+            .fraction(PART_RAYS);
+            f_all += f;
+            w_all += f * v;
+            weighted += radiosity(i) * (f * v);
+        }
+        if w_all > 0.0 {
+            weighted * (f_all * l.v / w_all)
+        } else {
+            plain()
+        }
     }
 
     fn is_primary(&self, p: PolygonId) -> bool {

@@ -353,19 +353,15 @@ fn open_box_absorbed_plus_escaped_equals_emitted() {
 /// An open scene with occluders (a floor, a box, a pyramid and a lamp
 /// facing down), escaped and back-face power by the tracer.
 ///
-/// At the presets the balance misses 0.5 %: 1.2e-3 at low (19 leaves),
-/// 7.2e-3 at medium (77), 8.2e-3 at high (141). The deficit is light the
-/// solver never delivers to the box's and pyramid's sides and to the
-/// lamp: they gather from large floor nodes, and a link multiplies the
-/// visible fraction of its source node by the node's *average* radiosity,
-/// while the part of the floor a face sees is brighter (faces towards the
-/// lamp: +x side 0.107 W gathered vs 0.136 W traced) or dimmer (faces away:
-/// −x side 0.023 vs 0.012) than that average. Each such link's error is
-/// below ε (relative to the brightest reflected radiosity), so the eq. 2
-/// oracle leaves it. With a finer tolerance the sides converge: 6.2e-3 at
-/// tolerance 0.1 (440 leaves), 1.4e-3 at 0.05 (1,856), 2.1e-3 at 0.02
-/// (10,458); what remains is the dim lamp's own gather from the bright spot
-/// below it (0.047 W vs 0.056 W, 1e-3 of the emitted power).
+/// Every preset is within 0.5 %: 1.2e-3 at low (19 leaves), 8.2e-4 at
+/// medium (77), 3.9e-4 at high (141); 1.1e-3 at tolerance 0.05 (2,073).
+/// Before the gather descended non-uniform sources (global::solve,
+/// "Non-uniform sources") medium missed by 7.2e-3 and high by 8.2e-3: the
+/// box's and pyramid's sides gathered from large floor nodes at the node's
+/// *average* radiosity, while the part of the floor a face sees is brighter
+/// (faces towards the lamp: +x side 0.107 W gathered vs 0.136 W traced) or
+/// dimmer (faces away: −x side 0.023 vs 0.012) than that average; each such
+/// link's error is below ε, so the eq. 2 oracle left it.
 #[test]
 fn open_scene_with_occluders_balances() {
     let s = occluder_scene();
@@ -390,10 +386,12 @@ fn open_scene_with_occluders_balances() {
         );
         b
     };
-    // The preset: within 1 % (measured 7.2e-3, see above).
-    let b = run(&GlobalOptions::with_accuracy(Accuracy::Medium));
-    assert!(b.escaped[0] > 0.1 * b.emitted[0], "{b:?}");
-    assert!(b.error() < 0.01, "{b:?}");
+    // Every preset: within 0.5 % (see above).
+    for accuracy in [Accuracy::Low, Accuracy::Medium, Accuracy::High] {
+        let b = run(&GlobalOptions::with_accuracy(accuracy));
+        assert!(b.escaped[0] > 0.1 * b.emitted[0], "{b:?}");
+        assert!(b.error() < 0.005, "{accuracy:?}: {b:?}");
+    }
     // Refined until the side faces' links are fine: within 0.5 %.
     let mut fine = GlobalOptions::with_accuracy(Accuracy::High);
     fine.tolerance = Some(0.05);
@@ -481,4 +479,85 @@ fn a_lamp_gathers_the_bright_spot_it_faces() {
         (solver - traced).abs() < 0.04 * traced,
         "lamp incident {solver} vs traced {traced}"
     );
+}
+
+/// Method D shades an indirectly lit ceiling with what the global
+/// solution's own leaves send it: a cosine-weighted ray gather of the
+/// leaf radiosities (method A values at the hit points) from ceiling
+/// points, against the local pass's value there.
+///
+/// The ceiling sees the floor over a box whose footprint and shadow are the
+/// floor's darkest parts and exactly the parts it cannot see.
+///
+/// Known deficit, not yet fixed (issue 5): at medium, method D is 8–14 %
+/// below the gather (0.282–0.304 vs 0.325–0.330), method B the same, method
+/// C 9–21 %, method A (the ceiling's one leaf) 4–6 %. Shading each
+/// descended part of a partial source by what rays from the point see
+/// (`shade::PART_RAYS`) moved D by one point only, a finer local descent
+/// (0.01 ε) by half a point; what remains is that B and C multiply by
+/// source *node* averages and node-level visibility.
+#[test]
+#[ignore = "known deficit of methods B–D on indirectly lit surfaces (issue 5), measured in the note"]
+fn an_indirectly_lit_ceiling_gathers_what_the_leaves_send() {
+    let mut s = Scene::new();
+    let room = s
+        .add_room(DVec3::ZERO, DVec3::new(2.0, 2.0, 2.0), material(0.7, 0.0))
+        .unwrap();
+    let ceiling = room[1];
+    // A lamp just under the ceiling facing down, a box on the floor.
+    let lamp = s
+        .add_quad(
+            DVec3::new(0.8, 1.999, 0.8),
+            DVec3::new(0.4, 0.0, 0.0),
+            DVec3::new(0.0, 0.0, 0.4),
+            material(0.0, 30.0),
+        )
+        .unwrap();
+    assert!(s.polygons[lamp].normal().y < 0.0);
+    s.add_box(
+        DVec3::new(0.5, 0.0, 0.6),
+        DVec3::new(1.3, 0.7, 1.4),
+        material(0.7, 0.0),
+    )
+    .unwrap();
+    let tracer = Tracer::new(&s);
+    let c = Control::none();
+    let d = penumbra::disc::locate(&s, &tracer, &Default::default(), &c).unwrap();
+    let opts = GlobalOptions::with_accuracy(Accuracy::Medium);
+    let g = global_pass(&s, &tracer, Some(&d), &opts, &c).unwrap();
+    let lopts = penumbra::local::LocalOptions {
+        method: penumbra::local::Method::D,
+        ..Default::default()
+    };
+    let l = penumbra::local::local_pass(&s, &tracer, &g, Some(&d), &lopts, &c).unwrap();
+    let n = s.polygons[ceiling].normal();
+    assert!(n.y < 0.0);
+    let (u, v) = (s.polygons[ceiling].frame.u, s.polygons[ceiling].frame.v);
+    let mut worst = 0.0f64;
+    for p in [
+        DVec3::new(0.4, 2.0, 0.4),
+        DVec3::new(1.6, 2.0, 0.5),
+        DVec3::new(0.5, 2.0, 1.6),
+        DVec3::new(1.5, 2.0, 1.5),
+    ] {
+        let side = 128;
+        let mut rng = SplitMix64::new(seed_from(&[p.x.to_bits(), p.z.to_bits()]));
+        let mut sum = 0.0;
+        for k in 0..side * side {
+            let r1 = ((k / side) as f64 + rng.next_f64()) / side as f64;
+            let r2 = ((k % side) as f64 + rng.next_f64()) / side as f64;
+            let (r, phi) = (r1.sqrt(), 2.0 * PI * r2);
+            let dir = u * (r * phi.cos()) + v * (r * phi.sin()) + n * (1.0 - r1).sqrt();
+            if let Some(h) = tracer.closest_hit(p, dir, 10.0, &[ceiling])
+                && dir.dot(s.polygons[h.polygon].normal()) < 0.0
+            {
+                sum += g.radiosity(h.polygon, h.point).unwrap()[0];
+            }
+        }
+        let reference = 0.7 * sum / (side * side) as f64;
+        let local = l.radiosity(ceiling, p).unwrap()[0];
+        eprintln!("ceiling {p}: local D {local:.5}, gathered from the leaves {reference:.5}");
+        worst = worst.max((local - reference).abs() / reference);
+    }
+    assert!(worst < 0.03, "worst relative difference {worst}");
 }

@@ -12,24 +12,19 @@
 //! and `SOAK_DETAIL` (per-polygon arrivals) are probes for the energy
 //! balance.
 //!
-//! Last run (seeds 0..500, low accuracy, main after session 3): 126 s,
-//! 10,409 polygons, 223,393 leaves, 846,002 elements; no panic, no stage
-//! error, one scene stopped at a budget; peak memory (VmHWM) 96.9 MB;
-//! slowest scene 13.7 s (seed 390; seed 421, 125 s before method C/D
-//! dropped i_overlay, now 0.4 s). The
-//! energy promise is *not* met: median imbalance 1.8 %, 90th percentile
-//! 5.3 %, worst 23.2 % (seed 125); 159 of 499 within 1 %, 90 within 0.5 %
-//! (the run before: worst 24.9 %, seed 239, a scene the pass left at one
-//! leaf per polygon). The solver almost
-//! always delivers less light than the rays say. Not the cause: visibility
-//! rays (16 → 1,024 changes seeds 2, 3 and 239 by < 0.6 points), tolerance
-//! (0.05 instead of the preset: seed 2 stays at 2.9 %, 10,701 leaves),
-//! dark surfaces (reflectance ≥ 0.4: same spread), coincident quads
-//! (without them: median 1.95 % instead of 2.27 % on seeds 0..60). The
-//! per-polygon arrivals (`SOAK_DETAIL`) point at large walls left as one
-//! or a few leaves whose links gather a source node's *average* radiosity
-//! over its visible part (see `energy::open_scene_with_occluders_balances`
-//! for a scene where refining fixes it).
+//! Last run (seeds 0..500, low accuracy, session 4, load ≈ 2): 430 s,
+//! 10,409 polygons, 226,029 leaves, 853,934 elements; no panic, no stage
+//! error, one scene stopped at a budget; peak memory (VmHWM) 106 MB;
+//! slowest scene 25 s (seed 390). The energy promise is *not* met for
+//! every scene: median imbalance 0.96 %, 90th percentile 3.9 %, worst
+//! 27 % (seed 125, a quad coincident with the floor: both receive the
+//! light, the tracer's rays hit only one); 261 of 499 within 1 %, 143
+//! within 0.5 %. Session 3's run: median 1.8 %, 90th percentile 5.3 %,
+//! 159 within 1 %, 126 s; the difference is the gather's descent into
+//! non-uniform sources (global::solve, "Non-uniform sources"), which also
+//! costs the time. What remains is mostly large polygons left as one leaf
+//! at the low preset, whose node-average radiosity and visibility the
+//! eq. 2 oracle accepts.
 
 use crate::energy::trace_balance;
 use penumbra::control::Control;
