@@ -25,11 +25,13 @@
 //! 40 % less than traced rays say; 1.8 % of the power missing in a median
 //! random room). So a row term whose source still varies, ρ·c·(B_max −
 //! B_min) > [`SOURCE_DESCENT`]·ε, is split over the source's children in
-//! proportion to their point form factors from the leaf's centre (times
+//! proportion to their point form factors averaged over the leaf (times
 //! their ray visibility when the link is partial), recursively. The term's
 //! coefficient c is kept, so uniform sources and the node-level balance
-//! are unchanged; only which radiosity it multiplies moves. The local pass
-//! descends the same way ([`crate::local`], method B).
+//! are unchanged; only which radiosity it multiplies moves. A partial link
+//! held by an ancestor is, above the same threshold, gathered through the
+//! leaf's own ray visibility rather than the ancestor's average. The local
+//! pass descends in the same way ([`crate::local`], method B).
 //!
 //! The coefficients are built once per solve ([`leaf_rows`]); a sweep is then
 //! a sparse product (Jacobi: every leaf reads the previous sweep's source
@@ -407,8 +409,8 @@ fn descend(
         });
         let total = weights[0].1 + weights[1].1;
         if !(total > 0.0 && total.is_finite()) {
-            // Nothing of either child is seen from the centre (or no ray
-            // got through): keep the node's average.
+            // Nothing of either child is seen from the leaf (or no ray got
+            // through): keep the node's average.
             parts.push((s, share));
             continue;
         }
