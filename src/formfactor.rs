@@ -361,7 +361,7 @@ fn front_part(points: &[DVec3], origin: DVec3, normal: DVec3) -> Option<Vec<DVec
 /// radii, 7e-5 at 2, 5e-6 at 6 (it falls as (radius / gap)³).
 const SEPARATION: f64 = 2.0;
 
-/// True when every point of `source` is at least [`SEPARATION`] radii of
+/// True when every point of `source` is at least `SEPARATION` = 2 radii of
 /// `receiver` (about its centroid `c`) away from `c`.
 pub fn well_separated(receiver: &[DVec3], c: DVec3, source: &[DVec3]) -> bool {
     separated_by(receiver, c, source, SEPARATION)
@@ -701,7 +701,7 @@ fn stratum_point(points: &[DVec3], index: u32, side: u32, rng: &mut SplitMix64) 
     sample_convex(points, u, v)
 }
 
-/// Maps (u, v) ∈ [0,1]² to a point of the convex polygon `points`,
+/// Maps (u, v) ∈ [0, 1]² to a point of the convex polygon `points`,
 /// area-uniformly and continuously in u within each fan triangle, so
 /// stratified (u, v) give stratified points.
 pub fn sample_convex(points: &[DVec3], u: f64, v: f64) -> DVec3 {
