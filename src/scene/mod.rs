@@ -265,6 +265,57 @@ impl Scene {
         if m > 0.0 { m } else { 1.0 }
     }
 
+    /// Pairs (i < j) of polygons in one plane, facing the same way, whose
+    /// interiors overlap by more than 1e-6 of the smaller one's area
+    /// (z-fighting). Each receives the light that falls on the overlap, so
+    /// the solution counts it twice there (a soak scene with such a quad on
+    /// its floor was 27 % off in energy); the OBJ importer warns about them.
+    ///
+    /// Planes are bucketed by quantised normal (1e-6) and offset (1e-9 of
+    /// the scene size); a pair straddling a bucket boundary is missed, which
+    /// costs only the warning.
+    pub fn coincident_overlaps(&self) -> Vec<(PolygonId, PolygonId)> {
+        let size = self.size();
+        let key = |i: PolygonId| {
+            let p = &self.polygons[i];
+            let n = p.normal();
+            let q = |x: f64, step: f64| (x / step).round() as i64;
+            (
+                q(n.x, 1e-6),
+                q(n.y, 1e-6),
+                q(n.z, 1e-6),
+                q(n.dot(p.vertices[0]), 1e-9 * size),
+            )
+        };
+        let keys: Vec<_> = (0..self.polygons.len()).map(key).collect();
+        let boxes: Vec<Aabb> = self.polygons.iter().map(Polygon::bounds).collect();
+        let mut order: Vec<PolygonId> = (0..self.polygons.len()).collect();
+        order.sort_by(|&a, &b| {
+            keys[a]
+                .cmp(&keys[b])
+                .then(boxes[a].min.x.total_cmp(&boxes[b].min.x))
+                .then(a.cmp(&b))
+        });
+        let eps = 1e-9 * size;
+        let mut out = Vec::new();
+        for group in order.chunk_by(|&a, &b| keys[a] == keys[b]) {
+            for (k, &i) in group.iter().enumerate() {
+                // A sweep along x: later members start further right.
+                for &j in &group[k + 1..] {
+                    if boxes[j].min.x > boxes[i].max.x + eps {
+                        break;
+                    }
+                    let (a, b) = (&self.polygons[i], &self.polygons[j]);
+                    if overlap_area(a, b, eps) > 1e-6 * a.area.min(b.area) {
+                        out.push((i.min(j), i.max(j)));
+                    }
+                }
+            }
+        }
+        out.sort_unstable();
+        out
+    }
+
     /// Adds a planar face with vertices counter-clockwise about its front.
     ///
     /// Convex planar faces are stored as given (duplicate consecutive
@@ -310,6 +361,24 @@ impl Scene {
         }
         (first..self.polygons.len()).collect()
     }
+}
+
+/// The area of `b`'s overlap with `a` in `a`'s plane (b projected onto
+/// it; both convex and facing the same way).
+fn overlap_area(a: &Polygon, b: &Polygon, eps: f64) -> f64 {
+    let ring: Vec<_> = b.vertices.iter().map(|&v| a.frame.to_local(v)).collect();
+    let mut clipped = Some(ConvexPolygon2::new(ring));
+    let pts = &a.outline.points;
+    for k in 0..pts.len() {
+        let (Some(c), Some(line)) = (
+            clipped.as_ref(),
+            crate::geom::Line2::through(pts[k], pts[(k + 1) % pts.len()]),
+        ) else {
+            break;
+        };
+        clipped = c.clip(&line, eps);
+    }
+    clipped.map_or(0.0, |c| c.area())
 }
 
 /// The convex planar pieces of one input face.

@@ -744,6 +744,24 @@ fn import(
             }
         }
     }
+    let pairs = scene.coincident_overlaps();
+    for &(a, b) in pairs.iter().take(20) {
+        diagnostics.push(Diagnostic {
+            location: format!("{}: polygons {a} and {b}", path.display()),
+            message: "coincident and overlapping (z-fighting): both receive the light falling \
+                      on the overlap, so it is counted twice; remove one or move it apart"
+                .into(),
+        });
+    }
+    if pairs.len() > 20 {
+        diagnostics.push(Diagnostic {
+            location: path.display().to_string(),
+            message: format!(
+                "{} more coincident overlapping pairs not listed",
+                pairs.len() - 20
+            ),
+        });
+    }
     scene.diagnostics = diagnostics;
     Ok(scene)
 }

@@ -210,7 +210,9 @@ fn unknown_material_warns_and_uses_default_grey() {
         &s,
         "unknown_material.obj:5: unknown material `no_such_material`"
     ));
-    assert_eq!(s.diagnostics.len(), 1);
+    // The file's two faces are the same triangle: z-fighting, reported.
+    assert!(has_diag(&s, "polygons 0 and 1"));
+    assert_eq!(s.diagnostics.len(), 2);
 }
 
 #[test]

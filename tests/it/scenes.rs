@@ -217,6 +217,42 @@ fn coincident_polygons_do_not_shadow_each_other() {
     assert!(r.global.average_radiosity(l).unwrap()[0] >= 10.0);
 }
 
+/// Z-fighting is reported: an overlapping same-facing quad in the floor's
+/// plane is found; a tile sharing only an edge, a quad facing the other
+/// way and one lifted 1 mm are not. The OBJ importer turns each pair into a
+/// diagnostic naming both polygons.
+#[test]
+fn coincident_overlapping_polygons_are_reported() {
+    let mut s = Scene::new();
+    let f = floor(&mut s, grey(0.5));
+    let quad = |s: &mut Scene, o: DVec3, up: bool| {
+        let (u, v) = (DVec3::new(0.0, 0.0, 1.0), DVec3::new(1.0, 0.0, 0.0));
+        let (u, v) = if up { (u, v) } else { (v, u) };
+        s.add_quad(o, u, v, grey(0.5)).unwrap()
+    };
+    let same = quad(&mut s, DVec3::new(0.5, 0.0, 0.5), true);
+    let _edge = quad(&mut s, DVec3::new(2.0, 0.0, 0.0), true);
+    let _flipped = quad(&mut s, DVec3::new(0.2, 0.0, 0.2), false);
+    let _lifted = quad(&mut s, DVec3::new(0.2, 0.001, 0.2), true);
+    assert!(s.polygons[same].normal().y > 0.0);
+    assert_eq!(s.coincident_overlaps(), vec![(f, same)]);
+
+    let obj = "v 0 0 0\nv 2 0 0\nv 2 0 -2\nv 0 0 -2\nv 0.5 0 -0.5\nv 1.5 0 -0.5\nv 1.5 0 -1.5\nv 0.5 0 -1.5\n\
+               f 1 2 3 4\nf 5 6 7 8\n";
+    let scene = penumbra::scene::obj::load_obj_from_str(obj, None, "zfight.obj").unwrap();
+    let notes: Vec<String> = scene
+        .diagnostics
+        .iter()
+        .map(|d| format!("{}: {}", d.location, d.message))
+        .collect();
+    assert!(
+        notes
+            .iter()
+            .any(|n| n.contains("polygons 0 and 1") && n.contains("coincident")),
+        "{notes:?}"
+    );
+}
+
 /// Two upright quads piercing each other (an X) on a floor under a lamp:
 /// each gets a D0 line where the other passes through it, and the solution
 /// is finite and non-negative.
