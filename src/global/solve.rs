@@ -46,6 +46,7 @@ use crate::formfactor::{
     seed_from, separated_by,
 };
 use crate::geom::DVec3;
+use crate::scene::{PolygonId, Spectrum};
 use crate::trace::Tracer;
 
 /// A row term is split over its source's children when ρ·c·(B_max − B_min)
@@ -78,7 +79,6 @@ fn touches_plane(points: &[DVec3], origin: DVec3, normal: DVec3) -> bool {
     let eps = 1e-9 * extent.max(f64::MIN_POSITIVE);
     points.iter().any(|&p| (p - origin).dot(normal) <= eps)
 }
-use crate::scene::Spectrum;
 
 /// One leaf's gather: B_leaf = E + ρ Σ coefficient · B_source.
 ///
@@ -135,12 +135,23 @@ pub(crate) fn leaf_rows(
             stack.push((l, path.len()));
             continue;
         }
-        let mut origins = Vec::new();
+        let mut row = LeafRow {
+            leaf: i,
+            terms: Vec::new(),
+            origins: Vec::new(),
+            parts: Vec::new(),
+        };
         if reflects {
-            origins.reserve(path.len() + n.links.len());
             let outline = tree.world_outline(i);
             let centre = centroid3(&outline);
-            let mut factors: Vec<(NodeIndex, u32, f64)> = Vec::new();
+            let origin = |node: NodeIndex, link: u32, f: f64| Origin {
+                node,
+                link,
+                f,
+                v: None,
+                parts: (0, 0),
+            };
+            row.origins.reserve(path.len() + n.links.len());
             for &(a, k) in &path {
                 let link = &tree.nodes[a as usize].links[k as usize];
                 if !may_transfer(link) {
@@ -150,32 +161,17 @@ pub(crate) fn leaf_rows(
                 let sn = snapshot.normals[link.source.polygon];
                 let f = mean_factor(&outline, centre, normal, &src.outline, sn);
                 if f > 0.0 {
-                    factors.push((a, k, f));
+                    row.origins.push(origin(a, k, f));
                 }
             }
             for (k, link) in n.links.iter().enumerate() {
                 if may_transfer(link) && link.f > 0.0 {
-                    factors.push((i, k as u32, link.f));
+                    row.origins.push(origin(i, k as u32, link.f));
                 }
             }
-            origins.extend(factors.into_iter().map(|(a, k, f)| Origin {
-                node: a,
-                link: k,
-                f,
-                v: None,
-                parts: (0, 0),
-            }));
+            // Also fills the terms.
+            fill_parts(tree, rho, &mut row, &outline, snapshot, descent);
         }
-        let mut row = LeafRow {
-            leaf: i,
-            terms: Vec::new(),
-            origins,
-            parts: Vec::new(),
-        };
-        if reflects {
-            fill_parts(tree, rho, &mut row, snapshot, descent);
-        }
-        fill_terms(tree, &mut row);
         rows.push(row);
     }
     rows
@@ -195,7 +191,8 @@ pub(crate) fn redescend(
         return;
     }
     for row in rows {
-        fill_parts(tree, rho, row, snapshot, descent);
+        let outline = tree.world_outline(row.leaf);
+        fill_parts(tree, rho, row, &outline, snapshot, descent);
     }
 }
 
@@ -204,18 +201,18 @@ fn fill_parts(
     tree: &Tree,
     rho: Spectrum,
     row: &mut LeafRow,
+    outline: &[DVec3],
     snapshot: &Snapshot,
     descent: Descent<'_>,
 ) {
     let i = row.leaf;
-    let outline = tree.world_outline(i);
     let receiver = ReceiverLeaf {
         node: NodeRef {
             polygon: tree.polygon,
             node: i,
         },
-        outline: &outline,
-        centre: centroid3(&outline),
+        outline,
+        centre: centroid3(outline),
         normal: tree.frame.n,
         rho: rho.max_channel(),
     };
@@ -260,6 +257,37 @@ struct ReceiverLeaf<'a> {
     normal: DVec3,
     /// Largest reflectance channel.
     rho: f64,
+}
+
+impl ReceiverLeaf<'_> {
+    /// The kernel-weighted fraction of `rays` rays from the leaf to a part
+    /// of polygon `polygon` (`outline`, `normal`) that get through.
+    fn seen_fraction(
+        &self,
+        tracer: &Tracer,
+        polygon: PolygonId,
+        outline: &[DVec3],
+        normal: DVec3,
+        rays: u32,
+        seed: u64,
+    ) -> f64 {
+        ray_visibility(
+            tracer,
+            VisNode {
+                polygon: self.node.polygon,
+                outline: self.outline,
+                normal: self.normal,
+            },
+            VisNode {
+                polygon,
+                outline,
+                normal,
+            },
+            rays,
+            seed,
+        )
+        .fraction(rays)
+    }
 }
 
 /// The point form factor from a leaf (`outline`, `centre`, `normal`) to a
@@ -330,22 +358,14 @@ fn leaf_visibility(
         u64::from(link.source.node),
         0x1eaf,
     ]);
-    let rays = ray_visibility(
+    Some(leaf.seen_fraction(
         descent.tracer,
-        VisNode {
-            polygon: leaf.node.polygon,
-            outline: leaf.outline,
-            normal: leaf.normal,
-        },
-        VisNode {
-            polygon: link.source.polygon,
-            outline: &view.outline,
-            normal: snapshot.normals[link.source.polygon],
-        },
+        link.source.polygon,
+        &view.outline,
+        snapshot.normals[link.source.polygon],
         LEAF_RAYS,
         seed,
-    );
-    Some(rays.fraction(LEAF_RAYS))
+    ))
 }
 
 /// Splits the term of `link` (coefficient `c` on the leaf) over the
@@ -388,22 +408,14 @@ fn descend(
                     cref.polygon as u64,
                     u64::from(cref.node),
                 ]);
-                let rays = ray_visibility(
+                w *= leaf.seen_fraction(
                     descent.tracer,
-                    VisNode {
-                        polygon: leaf.node.polygon,
-                        outline: leaf.outline,
-                        normal: leaf.normal,
-                    },
-                    VisNode {
-                        polygon: cref.polygon,
-                        outline,
-                        normal: sn,
-                    },
+                    cref.polygon,
+                    outline,
+                    sn,
                     DESCENT_RAYS,
                     seed,
                 );
-                w *= rays.fraction(DESCENT_RAYS);
             }
             (cref, w.max(0.0))
         });
