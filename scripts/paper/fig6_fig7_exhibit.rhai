@@ -49,7 +49,7 @@ for col in 0..3 {
     let first = true;
     for meth in ["A", "B", "C", "D"] {
         if !methods.contains(meth) { ours[`s_method_${meth}`].push("-"); continue; }
-        let m = local_pass(g, #{ method: meth, min_angle: 0 });
+        let m = local_pass(g, #{ method: meth, min_angle: 0, adaptive: false });
         let ms = m.stats();
         if first {
             ours.cdt_elements.push(ms.cdt_elements);

@@ -32,7 +32,7 @@ print("mesh | paper | ours (whole scene) | ours floor triangles");
 let i = 0;
 for set in ["none", "d0", "all"] {
     i += 1;
-    let m = local_pass(g, #{ method: method, discontinuities: set, min_angle: 0 });
+    let m = local_pass(g, #{ method: method, discontinuities: set, min_angle: 0, adaptive: false });
     let st = m.stats();
     m.polygon_image(floor, #{ width: 256, height: 256, overlay: true }).save(out_path(`${dir}a${i}_mesh_${set}.png`));
     m.polygon_image(floor, #{ width: 256, height: 256, overlay: false }).save(out_path(`${dir}b${i}_floor_${set}.png`));

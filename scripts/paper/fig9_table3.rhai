@@ -20,9 +20,9 @@ let cam = camera(#{ eye: [12.5, 2.6, 11.0], target: [6.0, 0.8, 3.0], fov: 75.0, 
 
 let runs = [
     #{ name: "HDMR", g: #{ accuracy: "medium", subdivision: "discontinuity", discontinuities: "all" },
-       l: #{ method: hdmr_method, discontinuities: "all", min_angle: 0 } },
+       l: #{ method: hdmr_method, discontinuities: "all", min_angle: 0, adaptive: false } },
     #{ name: "HR", g: #{ accuracy: "medium", subdivision: "regular", discontinuities: "none" },
-       l: #{ method: "A", discontinuities: "none", min_angle: 0 } },
+       l: #{ method: "A", discontinuities: "none", min_angle: 0, adaptive: false } },
 ];
 // Paper Table 3 (HP 9000/720; times in seconds).
 let paper = #{

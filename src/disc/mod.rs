@@ -314,13 +314,14 @@ pub fn locate(
     if want(Order::D0) {
         control.check()?;
         let ids: Vec<PolygonId> = (0..n).collect();
+        let reach = contact::hug_reach(scene);
         for (ci, chunk) in ids.chunks(CHUNK).enumerate() {
             control.check()?;
             let found: Vec<Vec<RawSegment>> = chunk
                 .par_iter()
                 .map(|&a| {
                     let mut out = Vec::new();
-                    contact::contacts_on(scene, tracer, a, eps, &mut out);
+                    contact::contacts_on(scene, tracer, a, eps, reach, &mut out);
                     out
                 })
                 .collect();

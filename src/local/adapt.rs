@@ -5,8 +5,15 @@
 //!
 //! Re-meshing from scratch (rather than splitting in place) keeps the mesh a
 //! constrained Delaunay triangulation with all its constraints and quality
-//! guarantees; the cost is recomputing node values, which the callers'
-//! shading dominates anyway.
+//! guarantees. Node values are memoised by position (and side, on D0
+//! edges), so a round shades only the nodes it adds: the vertices every
+//! round keeps, and the centroids checked in the round before, cost
+//! nothing again.
+//!
+//! The tolerance is relative to the value at the centroid, because that is
+//! what a viewer sees (a 2 % step reads alike on a bright floor and on a
+//! dim ceiling), with an absolute floor so that regions next to black are
+//! not refined for differences nobody can see.
 
 use super::element::{QuadraticField, SideHint};
 use super::mesh::{MeshConstraint, MeshError, MeshOptions, PolygonMesh, build_mesh};
@@ -14,13 +21,19 @@ use crate::control::{Cancelled, Control};
 use crate::geom::{ConvexPolygon2, DVec2};
 use crate::scene::Spectrum;
 use rayon::prelude::*;
+use std::collections::HashMap;
+use std::sync::Mutex;
 
 /// Options of [`refine_adaptive`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AdaptOptions {
-    /// Largest accepted |interpolant − shade| at a centroid, per channel, in
-    /// the callback's units (e.g. a fraction of the brightest exitance).
+    /// Largest accepted |interpolant − shade| at a centroid (largest over
+    /// channels) as a fraction of the larger of the shaded value (largest
+    /// channel) and `floor`.
     pub tolerance: f64,
+    /// Values below this (the callback's units) count as this much when the
+    /// relative tolerance is applied.
+    pub floor: f64,
     /// Refinement rounds at most.
     pub max_rounds: usize,
     /// The mesh options of every round (its triangle budget caps the
@@ -59,13 +72,13 @@ where
     F: Fn(DVec2, SideHint) -> Spectrum + Sync,
 {
     let mut extra: Vec<DVec2> = points.to_vec();
-    let mut calls = 0;
+    let memo = Memo::default();
+    let shade = |p: DVec2, h: SideHint| memo.get(p, h, &shade);
     let mut round = 0;
     loop {
         round += 1;
         let mesh = build_mesh(outline, constraints, &extra, &options.mesh)?;
-        let field = QuadraticField::build(&mesh, &shade);
-        calls += field.values.len();
+        let field = QuadraticField::build(&mesh, shade);
         let bad: Vec<DVec2> = (0..mesh.len())
             .into_par_iter()
             .filter_map(|t| {
@@ -78,10 +91,10 @@ where
                 };
                 let exact = shade(c, hint);
                 let interp = field.eval(t, [1.0 / 3.0; 3]);
-                ((exact - interp).abs().max_channel() > options.tolerance).then_some(c)
+                let scale = exact.max_channel().max(options.floor);
+                ((exact - interp).abs().max_channel() > options.tolerance * scale).then_some(c)
             })
             .collect();
-        calls += mesh.len();
         // No progress report here: this runs per polygon inside the local
         // pass, which reports polygons done; a nested stage would make the
         // two bars (and the stage timings) interleave.
@@ -92,11 +105,51 @@ where
                 mesh,
                 field,
                 rounds: round,
-                shading_calls: calls,
+                shading_calls: memo.len(),
             });
         }
         control.check()?;
         extra.extend(bad);
+    }
+}
+
+/// Shading values by where (and, on a D0 edge, from which side) they were
+/// taken. The callback is a pure function of its arguments, so a value
+/// found here is the one a fresh call would give, whatever the thread
+/// that stored it.
+#[derive(Default)]
+struct Memo {
+    values: Mutex<HashMap<[u64; 4], Spectrum>>,
+}
+
+impl Memo {
+    fn get<F>(&self, p: DVec2, h: SideHint, shade: &F) -> Spectrum
+    where
+        F: Fn(DVec2, SideHint) -> Spectrum,
+    {
+        // Off D0 edges the value does not depend on the side, so the
+        // triangle and interior point the hint names (which change when
+        // the mesh does) stay out of the key.
+        let side = if h.on_d0 { h.interior } else { DVec2::NAN };
+        let key = [p.x, p.y, side.x, side.y].map(f64::to_bits);
+        if let Some(&v) = self.lock().get(&key) {
+            return v;
+        }
+        let v = shade(p, h);
+        self.lock().insert(key, v);
+        v
+    }
+
+    fn len(&self) -> usize {
+        self.lock().len()
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, HashMap<[u64; 4], Spectrum>> {
+        // A panic while holding the lock leaves the map as it was before
+        // the insert: still valid.
+        self.values
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
     }
 }
 

@@ -37,8 +37,11 @@ pub struct LocalOptions {
     pub discontinuities: MeshDiscontinuities,
     /// Mesh options (its `max_triangles` is per polygon).
     pub mesh: MeshOptions,
-    /// Adaptive refinement tolerance relative to the brightest exitance;
-    /// `None` disables refinement.
+    /// Adaptive refinement: the largest accepted difference between the
+    /// interpolant and a fresh Shade call at an element's centroid, relative
+    /// to the value there (values below [`ADAPTIVE_FLOOR`] of the brightest
+    /// reflected radiosity count as that much); `None` keeps the initial
+    /// mesh, as the paper's experiments do.
     pub adaptive_tolerance: Option<f64>,
     /// Most adaptive rounds.
     pub max_rounds: usize,
@@ -50,11 +53,32 @@ impl Default for LocalOptions {
             method: Method::D,
             discontinuities: MeshDiscontinuities::All,
             mesh: MeshOptions::default(),
-            adaptive_tolerance: None,
-            max_rounds: 4,
+            adaptive_tolerance: Some(ADAPTIVE_TOLERANCE),
+            max_rounds: 2,
         }
     }
 }
+
+/// Default [`LocalOptions::adaptive_tolerance`], with two rounds by
+/// default ([`LocalOptions::max_rounds`]).
+///
+/// On the gallery at medium, method D (2 cores, loaded): no refinement
+/// 257k elements, 41 s; 5 % in two rounds 318k, 71 s; 2 % in four rounds
+/// 1.02M, 319 s (ray noise in the partial links' part shares keeps
+/// triggering it); 10 % in two rounds 287k, 41 s but less margin on
+/// coarse surfaces.
+///
+/// The initial mesh holds only the outline, the discontinuities and the
+/// global leaves' corners, and the global pass leaves a surface lit only
+/// indirectly as one or two leaves (its link errors are measured against
+/// the brightest *source*): the ceiling of a room lit from below was two
+/// triangles, 14 % below what its leaves send at a probe point.
+pub const ADAPTIVE_TOLERANCE: f64 = 0.05;
+
+/// Fraction of the brightest reflected radiosity below which adaptive
+/// refinement measures differences absolutely (see
+/// [`LocalOptions::adaptive_tolerance`]).
+pub const ADAPTIVE_FLOOR: f64 = 0.01;
 
 /// Errors of the local pass.
 #[derive(Debug, thiserror::Error)]
@@ -179,9 +203,12 @@ pub fn local_pass(
         });
     }
     let shader = Shader::new(scene, tracer, global, options.method);
-    let tol_abs = options
-        .adaptive_tolerance
-        .map(|t| t * scene.brightest_exitance());
+    let adapt = options.adaptive_tolerance.map(|tolerance| AdaptOptions {
+        tolerance,
+        floor: ADAPTIVE_FLOOR * brightest_reflected(global),
+        max_rounds: options.max_rounds.max(1),
+        mesh: options.mesh,
+    });
     let done = std::sync::atomic::AtomicUsize::new(0);
     control.progress("local pass", 0, Some(n as u64));
     let results: Vec<(PolygonSolution, f64, f64, usize)> = (0..n)
@@ -193,7 +220,7 @@ pub fn local_pass(
                 global,
                 discontinuities,
                 options,
-                tol_abs,
+                adapt.as_ref(),
                 &shader,
                 id,
                 control,
@@ -225,6 +252,31 @@ pub fn local_pass(
     })
 }
 
+/// The largest reflected radiosity (B − E, largest channel) of any global
+/// leaf, or a millionth of the brightest emission when nothing reflects.
+fn brightest_reflected(global: &GlobalSolution) -> f64 {
+    let reflected = global
+        .hierarchy
+        .trees
+        .iter()
+        .zip(&global.emission)
+        .flat_map(|(tree, &e)| {
+            tree.leaves()
+                .map(move |i| (tree.nodes[i as usize].radiosity - e).max_channel())
+        })
+        .fold(0.0, f64::max);
+    let emitted = global
+        .emission
+        .iter()
+        .map(|e| e.max_channel())
+        .fold(0.0, f64::max);
+    if reflected > 0.0 {
+        reflected
+    } else {
+        1e-6 * emitted
+    }
+}
+
 /// The mesh constraints of polygon `id` under `mode`.
 pub fn constraints_for(
     discontinuities: Option<&DiscontinuitySet>,
@@ -251,7 +303,7 @@ fn mesh_polygon(
     global: &GlobalSolution,
     discontinuities: Option<&DiscontinuitySet>,
     options: &LocalOptions,
-    tol_abs: Option<f64>,
+    adapt: Option<&AdaptOptions>,
     shader: &Shader<'_>,
     id: PolygonId,
     control: &Control,
@@ -272,7 +324,7 @@ fn mesh_polygon(
         polygon: id,
         source,
     };
-    match tol_abs {
+    match adapt {
         None => {
             let t0 = Instant::now();
             let mesh =
@@ -288,24 +340,13 @@ fn mesh_polygon(
                 calls,
             ))
         }
-        Some(tolerance) => {
+        Some(adapt) => {
             let t0 = Instant::now();
-            let a = refine_adaptive(
-                outline,
-                &constraints,
-                &points,
-                &AdaptOptions {
-                    tolerance,
-                    max_rounds: options.max_rounds.max(1),
-                    mesh: options.mesh,
-                },
-                control,
-                shade,
-            )
-            .map_err(|e| match e {
-                AdaptError::Mesh(m) => mesh_err(m),
-                AdaptError::Cancelled(c) => LocalError::Cancelled(c),
-            })?;
+            let a = refine_adaptive(outline, &constraints, &points, adapt, control, shade)
+                .map_err(|e| match e {
+                    AdaptError::Mesh(m) => mesh_err(m),
+                    AdaptError::Cancelled(c) => LocalError::Cancelled(c),
+                })?;
             let calls = a.shading_calls;
             Ok((
                 PolygonSolution {

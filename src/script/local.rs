@@ -51,6 +51,7 @@ pub struct LocalHandle {
 pub const LOCAL_KEYS: &[&str] = &[
     "method",
     "discontinuities",
+    "adaptive",
     "adaptive_tolerance",
     "max_rounds",
     "min_angle",
@@ -136,7 +137,12 @@ pub fn read_local_options(o: &Options, call: &str) -> RhaiResult<LocalOptions> {
                 ))
             })?;
     }
-    l.adaptive_tolerance = o.positive("adaptive_tolerance")?;
+    if let Some(t) = o.positive("adaptive_tolerance")? {
+        l.adaptive_tolerance = Some(t);
+    }
+    if o.bool("adaptive")? == Some(false) {
+        l.adaptive_tolerance = None;
+    }
     if let Some(r) = o.int("max_rounds")? {
         if !(1..=64).contains(&r) {
             return Err(runtime_error(format!(
@@ -642,7 +648,7 @@ pub fn register(engine: &mut Engine, ctx: &ScriptContext) {
     let c = ctx.clone();
     FuncRegistration::new("local_pass")
         .with_comments([
-            "/// Reshades a discontinuity-conforming mesh of quadratic elements: `local_pass(g, #{ method: \"A\"/\"B\"/\"C\"/\"D\" (default D), discontinuities: set or \"none\"/\"d0\"/\"all\", adaptive_tolerance, max_rounds, min_angle (degrees), max_triangles (per polygon), max_area_fraction })`; every key optional. Without `discontinuities` the global solution's set constrains the mesh.",
+            "/// Reshades a discontinuity-conforming mesh of quadratic elements: `local_pass(g, #{ method: \"A\"/\"B\"/\"C\"/\"D\" (default D), discontinuities: set or \"none\"/\"d0\"/\"all\", adaptive (default true), adaptive_tolerance (relative, default 0.05), max_rounds (default 2), min_angle (degrees), max_triangles (per polygon), max_area_fraction })`; every key optional. Without `discontinuities` the global solution's set constrains the mesh.",
         ])
         .with_params_info(["g: GlobalSolution", "options: Map", "LocalSolution"])
         .register_into_engine(

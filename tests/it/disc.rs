@@ -147,6 +147,42 @@ fn box_on_floor_gives_its_footprint_as_d0() {
 }
 
 #[test]
+fn a_polygon_hugging_the_floor_gives_its_footprint_as_d0() {
+    // A rug 1 cm above the floor (0.35 % of its size), a second panel
+    // 0.2 above it (7 %, above HUG_RATIO), a light over both.
+    let mut scene = Scene::new();
+    let f = floor(&mut scene);
+    let rug = hsquare(&mut scene, (-1.0, 1.0), (-1.0, 1.0), 0.01, true, grey());
+    let high = hsquare(&mut scene, (2.0, 3.0), (2.0, 3.0), 0.2, true, grey());
+    // Half off the floor's edge: its footprint is clipped to the floor.
+    let edge = hsquare(&mut scene, (4.0, 6.0), (-3.0, -1.0), 0.01, true, grey());
+    hsquare(&mut scene, (-0.5, 0.5), (-0.5, 0.5), 4.0, false, light());
+    let options = DiscontinuityOptions {
+        orders: vec![Order::D0],
+        ..Default::default()
+    };
+    let set = run(&scene, &options);
+    let c = |x: f64, z: f64| DVec3::new(x, 0.0, z);
+    let expected = [
+        (c(-1.0, -1.0), c(1.0, -1.0)),
+        (c(1.0, -1.0), c(1.0, 1.0)),
+        (c(1.0, 1.0), c(-1.0, 1.0)),
+        (c(-1.0, 1.0), c(-1.0, -1.0)),
+        (c(4.0, -3.0), c(5.0, -3.0)),
+        (c(4.0, -3.0), c(4.0, -1.0)),
+        (c(4.0, -1.0), c(5.0, -1.0)),
+    ];
+    assert_segments(&scene, &set, f, &expected, 1e-9);
+    for s in set.segments(f) {
+        assert_eq!(s.order, Order::D0);
+        assert!(s.occluder == rug || s.occluder == edge, "{s:?}");
+        assert_ne!(s.occluder, high);
+    }
+    // The floor lies behind the rugs: nothing on them.
+    assert!(set.segments(rug).is_empty() && set.segments(edge).is_empty());
+}
+
+#[test]
 fn wall_meeting_floor_edge_gives_no_d0() {
     let mut scene = Scene::new();
     let f = floor(&mut scene);

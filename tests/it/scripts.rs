@@ -91,7 +91,7 @@ fn quickstart_prints_scene_statistics() {
     let text = lines.lock().unwrap().join("\n");
     assert!(text.contains("scene(13 polygons, 1 emitter)"), "{text}");
     assert!(
-        text.contains("discontinuities: 16 (D0 4, D1 12, D2 0)"),
+        text.contains("discontinuities: 20 (D0 8, D1 12, D2 0)"),
         "{text}"
     );
     assert!(text.contains("converged: true"), "{text}");

@@ -108,8 +108,11 @@ let fine = local_pass(g, #{ max_area_fraction: 0.01, min_angle: 25 });
 t::assert_true(fine.stats().cdt_elements > d.stats().cdt_elements, "max_area_fraction refines");
 let worst = |m| { let w = 0.0; for p in grid() { let e = (m.radiosity(floor, p)[0] - exact(p[0], p[2])).abs(); if e > w { w = e; } } w };
 t::assert_true(worst.call(fine) < worst.call(d), "the finer mesh is more accurate");
-let adaptive = local_pass(g, #{ adaptive_tolerance: 1e-5, max_rounds: 3 });
-t::assert_true(adaptive.stats().cdt_elements > d.stats().cdt_elements, "adaptive refinement adds elements");
+let plain = local_pass(g, #{ adaptive: false });
+let adaptive = local_pass(g, #{ adaptive_tolerance: 1e-4, max_rounds: 3 });
+t::assert_true(adaptive.stats().cdt_elements > plain.stats().cdt_elements, "adaptive refinement adds elements");
+t::assert_true(d.stats().cdt_elements >= plain.stats().cdt_elements, "local_pass refines adaptively by default");
+t::assert_true(worst.call(adaptive) <= worst.call(plain), "adaptive refinement is no less accurate");
 
 // solve: every stage in one call.
 let m = solve(s, #{ accuracy: "low", method: "C" });
