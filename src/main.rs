@@ -51,7 +51,7 @@ enum Command {
 
 #[derive(Args)]
 struct Opts {
-    /// No progress bars or debug output.
+    /// No progress bars, debug output or warnings.
     #[arg(short, long, global = true)]
     quiet: bool,
     /// Also allow scripts to read files under DIR (repeatable).

@@ -305,6 +305,11 @@ impl Scene {
                     if boxes[j].min.x > boxes[i].max.x + eps {
                         break;
                     }
+                    // Boxes apart on y or z (a tiled floor's column):
+                    // no clipping needed.
+                    if !boxes[i].overlaps(&boxes[j], eps) {
+                        continue;
+                    }
                     let (a, b) = (&self.polygons[i], &self.polygons[j]);
                     if overlap_area(a, b, eps) > 1e-6 * a.area.min(b.area) {
                         out.push((i.min(j), i.max(j)));
@@ -314,6 +319,17 @@ impl Scene {
         }
         out.sort_unstable();
         out
+    }
+
+    /// The area (m²) of the overlap of `a` and `b`, a pair from
+    /// [`Scene::coincident_overlaps`]: the part of the surface whose light
+    /// is counted twice. Only meaningful for such a pair (it projects `b`
+    /// onto `a`'s plane); 0 for an id out of range.
+    pub fn coincident_overlap_area(&self, a: PolygonId, b: PolygonId) -> f64 {
+        match (self.polygons.get(a), self.polygons.get(b)) {
+            (Some(pa), Some(pb)) => overlap_area(pa, pb, 1e-9 * self.size()),
+            _ => 0.0,
+        }
     }
 
     /// Adds a planar face with vertices counter-clockwise about its front.

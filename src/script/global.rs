@@ -175,7 +175,9 @@ pub fn read_global_options(o: &Options, call: &str, n: usize) -> RhaiResult<Glob
 }
 
 /// Runs the global pass on `scene` with the options in `o` (see
-/// [`GLOBAL_KEYS`]); used by `global_pass` and `solve`.
+/// [`GLOBAL_KEYS`]); used by `global_pass` and `solve`. A scene with
+/// coincident overlapping polygons gets a warning on standard error
+/// ([`super::scene::coincident_warning`], [`ScriptContext::warn`]).
 pub fn run_global(
     ctx: &ScriptContext,
     call: &str,
@@ -183,6 +185,13 @@ pub fn run_global(
     o: &Options,
 ) -> RhaiResult<GlobalHandle> {
     let opts = read_global_options(o, call, scene.polygon_count())?;
+    // Z-fighting pairs double the light on their overlap: worth a warning
+    // before the solve, not an error (the solution is still usable).
+    if !ctx.quiet()
+        && let Some(w) = super::scene::coincident_warning(&scene)
+    {
+        ctx.warn(&w);
+    }
     // Without discontinuity subdivision, segments would only cost time.
     let default = match opts.subdivision {
         Subdivision::Regular => DiscChoice::None,
@@ -295,7 +304,7 @@ pub fn register(engine: &mut Engine, ctx: &ScriptContext) {
     let c = ctx.clone();
     FuncRegistration::new("global_pass")
         .with_comments([
-            "/// Hierarchical radiosity with discontinuity subdivision: `global_pass(s, #{ accuracy: \"low\"/\"medium\"/\"high\", tolerance, min_area, subdivision: \"discontinuity\"/\"regular\", discontinuities: set or \"none\"/\"d0\"/\"all\", sources, cull_threshold, visibility_rays, max_nodes, max_links, max_iterations })`; every key optional. Without `discontinuities`, all orders are located from the primary sources (none for regular subdivision).",
+            "/// Hierarchical radiosity with discontinuity subdivision: `global_pass(s, #{ accuracy: \"low\"/\"medium\"/\"high\", tolerance, min_area, subdivision: \"discontinuity\"/\"regular\", discontinuities: set or \"none\"/\"d0\"/\"all\", sources, cull_threshold, visibility_rays, max_nodes, max_links, max_iterations })`; every key optional. Without `discontinuities`, all orders are located from the primary sources (none for regular subdivision). Warns on stderr (once, not with `-q`) about coincident overlapping polygons (see `s.coincident_pairs()`).",
         ])
         .with_params_info(["s: Scene", "options: Map", "GlobalSolution"])
         .register_into_engine(

@@ -35,8 +35,9 @@ pub use scene::SceneHandle;
 
 use crate::control::{Cancelled, Control};
 use rhai::{AST, Array, Dynamic, Engine, EvalAltResult, Position, Scope};
+use std::collections::HashSet;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 /// Where `print` output goes (stdout when unset).
 pub type OutputFn = dyn Fn(&str) + Send + Sync;
@@ -75,6 +76,8 @@ struct Inner {
     allow_read: Vec<PathBuf>,
     allow_write: Vec<PathBuf>,
     settings: Settings,
+    /// Warnings already printed (each is printed once per run).
+    warned: Mutex<HashSet<String>>,
 }
 
 impl std::fmt::Debug for ScriptContext {
@@ -145,6 +148,7 @@ impl ScriptContext {
                 allow_read,
                 allow_write,
                 settings,
+                warned: Mutex::default(),
             }),
         })
     }
@@ -177,6 +181,28 @@ impl ScriptContext {
     /// True when progress and debug output are suppressed.
     pub fn quiet(&self) -> bool {
         self.inner.settings.quiet
+    }
+
+    /// Prints `warning: {message}` on standard error, unless quiet, and
+    /// only the first time this run (or REPL session) meets this exact
+    /// message: a sweep solving one flawed scene twenty times warns once.
+    /// For survivable trouble found when a stage consumes a scene (the
+    /// scene's own [`crate::scene::Diagnostic`]s stay queryable through
+    /// `s.diagnostics()`).
+    pub fn warn(&self, message: &str) {
+        if self.quiet() {
+            return;
+        }
+        let first = self
+            .inner
+            .warned
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .insert(message.to_string());
+        if first {
+            use std::io::Write;
+            let _ = writeln!(std::io::stderr().lock(), "warning: {message}");
+        }
     }
 
     /// Writes one line of script output. A closed standard output (the

@@ -463,8 +463,27 @@ fn register_scene(engine: &mut Engine, ctx: &ScriptContext) {
                 })
                 .collect()
         });
+    FuncRegistration::new("coincident_pairs")
+        .with_comments(["/// Pairs of polygons in one plane, facing the same way, whose interiors overlap (z-fighting): array of `#{ a: id, b: id, overlap_area: m² }` with a < b, sorted. Both receive the light falling on the overlap, so it is counted twice; remove one of each pair. `global_pass` and `solve` warn about them.\n///\n/// ```rhai\n/// let s = scene();\n/// let m = material(#{ reflectance: [0.5, 0.5, 0.5] });\n/// s.add_quad([0, 0, 0], [0, 0, 1], [1, 0, 0], m);\n/// s.add_quad([0.5, 0, 0.5], [0, 0, 1], [1, 0, 0], m);\n/// s.coincident_pairs() // [#{ a: 0, b: 1, overlap_area: 0.25 }]\n/// ```"])
+        .with_params_info(["Array"])
+        .register_into_engine(engine, |s: &mut SceneHandle| -> Array {
+            let sc = s.snapshot();
+            sc.coincident_overlaps()
+                .into_iter()
+                .map(|(a, b)| {
+                    let mut m = Map::new();
+                    m.insert("a".into(), Dynamic::from_int(a as i64));
+                    m.insert("b".into(), Dynamic::from_int(b as i64));
+                    m.insert(
+                        "overlap_area".into(),
+                        Dynamic::from_float(sc.coincident_overlap_area(a, b)),
+                    );
+                    Dynamic::from_map(m)
+                })
+                .collect()
+        });
     FuncRegistration::new("stats")
-        .with_comments(["/// `#{ polygons, emitters, area, size, diagnostics }` of a scene."])
+        .with_comments(["/// `#{ polygons, emitters, area, size, diagnostics, coincident_pairs }` of a scene (`coincident_pairs` counts the pairs `s.coincident_pairs()` lists)."])
         .with_params_info(["Map"])
         .register_into_engine(engine, |s: &mut SceneHandle| -> Map {
             let sc = s.snapshot();
@@ -486,8 +505,43 @@ fn register_scene(engine: &mut Engine, ctx: &ScriptContext) {
                 "diagnostics".into(),
                 Dynamic::from_int(sc.diagnostics.len() as i64),
             );
+            m.insert(
+                "coincident_pairs".into(),
+                Dynamic::from_int(sc.coincident_overlaps().len() as i64),
+            );
             m
         });
+}
+
+/// How many coincident pairs a warning names before it says "…".
+const WARN_PAIRS_LISTED: usize = 3;
+
+/// The warning a stage prints before it solves a scene with z-fighting
+/// pairs ([`Scene::coincident_overlaps`]), naming the first few and the
+/// total; `None` when there are none.
+pub fn coincident_warning(s: &Scene) -> Option<String> {
+    let pairs = s.coincident_overlaps();
+    let n = pairs.len();
+    if n == 0 {
+        return None;
+    }
+    let mut listed: Vec<String> = pairs
+        .iter()
+        .take(WARN_PAIRS_LISTED)
+        .map(|(a, b)| format!("{a} & {b}"))
+        .collect();
+    if n > WARN_PAIRS_LISTED {
+        listed.push("…".into());
+    }
+    let (pairs_word, whose, fix) = if n == 1 {
+        ("pair", "its", "remove one of the two")
+    } else {
+        ("pairs", "their", "remove one of each pair")
+    };
+    Some(format!(
+        "scene has {n} coincident overlapping polygon {pairs_word} ({}): {whose} overlap's light is counted twice; {fix} (see s.coincident_pairs())",
+        listed.join(", ")
+    ))
 }
 
 /// The scenes of [`crate::scene::library`] by name.

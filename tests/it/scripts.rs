@@ -371,3 +371,77 @@ fn args_reach_the_script_as_a_constant() {
     );
     assert_msg(&sb.err("ARGS = [];"), "ARGS");
 }
+
+/// `penumbra run` of a script that runs a low-accuracy global pass on a
+/// floor lit by a lamp, with `extra` built in first; returns (exit code,
+/// stderr).
+fn run_global_pass_cli(extra: &str, quiet: bool) -> (i32, String) {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("zfight.rhai");
+    let source = format!(
+        r#"let grey = material(#{{ reflectance: [0.5, 0.5, 0.5] }});
+let s = scene();
+s.add_quad([0, 0, 0], [0, 0, 2], [2, 0, 0], grey);
+s.add_quad([0.5, 1, 0.5], [1, 0, 0], [0, 0, 1], material(#{{ emission: [5, 5, 5] }}));
+{extra}
+let opts = #{{ accuracy: "low", discontinuities: "none" }};
+global_pass(s, opts);
+global_pass(s, opts);
+"#
+    );
+    std::fs::write(&file, source).unwrap();
+    let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_penumbra"));
+    c.current_dir(dir.path()).arg("--out").arg(dir.path());
+    if quiet {
+        c.arg("--quiet");
+    }
+    let o = c.arg("run").arg(&file).output().unwrap();
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+/// Z-fighting quads built in a script make the global pass print one
+/// warning line naming the first pairs and the total, once however many
+/// passes run; a scene without them, or `--quiet`, prints none.
+#[test]
+fn coincident_quads_warn_once_on_stderr_unless_quiet() {
+    // Four tiles on the floor, each overlapping it; the last also overlaps
+    // the third.
+    let tiles = "for x in [0.1, 0.6, 1.1] { s.add_quad([x, 0, 0.1], [0, 0, 0.3], [0.3, 0, 0], grey); }\n\
+                 s.add_quad([1.2, 0, 0.2], [0, 0, 0.3], [0.3, 0, 0], grey);";
+    let (code, err) = run_global_pass_cli(tiles, false);
+    assert_eq!(code, 0, "{err}");
+    let warnings: Vec<&str> = err.lines().filter(|l| l.starts_with("warning:")).collect();
+    assert_eq!(
+        warnings,
+        [
+            "warning: scene has 5 coincident overlapping polygon pairs (0 & 2, 0 & 3, 0 & 4, …): \
+          their overlap's light is counted twice; remove one of each pair (see s.coincident_pairs())"
+        ],
+        "{err}"
+    );
+
+    let (code, err) = run_global_pass_cli(
+        "s.add_quad([0.5, 0, 0.5], [0, 0, 1], [1, 0, 0], grey);",
+        false,
+    );
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        err.contains(
+            "warning: scene has 1 coincident overlapping polygon pair (0 & 2): \
+             its overlap's light is counted twice; remove one of the two"
+        ),
+        "{err}"
+    );
+
+    let (code, err) = run_global_pass_cli("", false);
+    assert_eq!(code, 0, "{err}");
+    assert!(!err.contains("warning:"), "{err}");
+    assert!(err.contains("[global pass] done"), "the pass ran: {err}");
+
+    let (code, err) = run_global_pass_cli(tiles, true);
+    assert_eq!(code, 0, "{err}");
+    assert!(!err.contains("warning:"), "--quiet printed {err:?}");
+}

@@ -1,0 +1,43 @@
+// Coincident (z-fighting) polygons in scripts: `s.stats().coincident_pairs`
+// counts them and `s.coincident_pairs()` lists them, with the overlap's area.
+// (The warning `global_pass` prints is checked from Rust, on stderr.)
+import "testing" as t;
+
+let grey = material(#{ reflectance: [0.5, 0.5, 0.5] });
+
+// A 2 × 2 floor facing up, and a unit quad lying on it, also facing up,
+// overlapping its corner quarter [1.5, 2] × [1.5, 2] (0.25 m²).
+let s = scene();
+let floor = s.add_quad([0, 0, 0], [0, 0, 2], [2, 0, 0], grey);
+let tile = s.add_quad([1.5, 0, 1.5], [0, 0, 1], [1, 0, 0], grey);
+t::assert_eq(s.stats().coincident_pairs, 1, "one coincident pair");
+let pairs = s.coincident_pairs();
+t::assert_eq(pairs.len(), 1, "one pair listed");
+t::assert_eq(pairs[0].a, floor, "first of the pair");
+t::assert_eq(pairs[0].b, tile, "second of the pair");
+t::assert_near(pairs[0].overlap_area, 0.25, 1e-9, "overlap area");
+
+// A box's faces never overlap one another: still one pair, same ids.
+s.add_box([3, 0, 3], [4, 1, 4], grey);
+t::assert_eq(s.stats().coincident_pairs, 1, "a box adds no pair");
+t::assert_eq(s.coincident_pairs()[0].a, floor, "ids unchanged");
+
+// Not coincident: a tile sharing only an edge, one facing the other way,
+// one lifted 1 mm.
+let apart = scene();
+apart.add_quad([0, 0, 0], [0, 0, 2], [2, 0, 0], grey);
+apart.add_quad([2, 0, 0], [0, 0, 1], [1, 0, 0], grey);
+apart.add_quad([0.2, 0, 0.2], [1, 0, 0], [0, 0, 1], grey);
+apart.add_quad([0.2, 0.001, 0.2], [0, 0, 1], [1, 0, 0], grey);
+t::assert_eq(apart.stats().coincident_pairs, 0, "no coincident pair");
+t::assert_eq(apart.coincident_pairs(), [], "nothing listed");
+
+// A room with a rug-sized quad on its floor, the usual way to make one;
+// pairs are sorted and counted however many there are.
+let room = scene();
+let r = room.add_room([0, 0, 0], [4, 3, 4], grey);
+let rug = room.add_quad([1, 0, 1], [0, 0, 1], [1, 0, 0], grey);
+let rug2 = room.add_quad([2.5, 0, 2.5], [0, 0, 1], [1, 0, 0], grey);
+t::assert_eq(room.stats().coincident_pairs, 2, "two rugs, two pairs");
+let p = room.coincident_pairs();
+t::assert_eq([p[0].a, p[0].b, p[1].a, p[1].b], [r[0], rug, r[0], rug2], "sorted pairs");
