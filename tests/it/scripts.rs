@@ -371,3 +371,61 @@ fn args_reach_the_script_as_a_constant() {
     );
     assert_msg(&sb.err("ARGS = [];"), "ARGS");
 }
+
+#[test]
+fn bench_summary_prints_the_exhibit_stage_table() {
+    // The exhibit room at low accuracy only (the gallery takes minutes).
+    let out = tempfile::tempdir().unwrap();
+    let (s, lines) = settings(out.path());
+    let args: Vec<String> = ["exhibit", "low"].iter().map(|a| a.to_string()).collect();
+    let _ = script::run_file(&root().join("scripts/bench/summary.rhai"), s, &args).unwrap();
+    let lines = lines.lock().unwrap().clone();
+    let text = lines.join("\n");
+    assert!(
+        lines
+            .iter()
+            .any(|l| l.starts_with("Exhibit room (47 polygons), low accuracy, method D")),
+        "{text}"
+    );
+    assert!(!text.contains("Gallery"), "{text}");
+    let header = lines
+        .iter()
+        .position(|l| l.starts_with("stage "))
+        .expect(&text);
+    for col in ["ours (s)", "paper (s)", "paper/ours", "paper row"] {
+        assert!(lines[header].contains(col), "{text}");
+    }
+    // Every stage row: label, our seconds, then the paper's figure and the
+    // ratio (or "-" for the sub-stages the paper does not report).
+    let stages = [
+        ("discontinuity location", Some(1.0)),
+        ("initial linking", Some(6.0)),
+        ("global: other (setup, re-descent)", None),
+        ("global: refine", None),
+        ("global: solve", None),
+        ("global: hierarchical (other+refine+solve)", Some(1.0)),
+        ("local: triangulation*", Some(0.53)),
+        ("local: shading (method D)*", Some(20.0)),
+        ("total", Some(28.53)),
+    ];
+    for (i, (label, paper)) in stages.iter().enumerate() {
+        let line = &lines[header + 1 + i];
+        assert!(line.starts_with(label), "row {i}: {line}\n{text}");
+        let cells: Vec<&str> = line[42..].split_whitespace().collect();
+        let ours: f64 = cells[0].parse().expect(line);
+        assert!(ours >= 0.0, "{line}");
+        match paper {
+            Some(p) => {
+                assert_eq!(cells[1].parse::<f64>().expect(line), *p, "{line}");
+                assert!(cells[2] == "-" || cells[2].parse::<f64>().is_ok(), "{line}");
+                assert!(
+                    line.contains("T1 ") || line.contains("sum of the T1"),
+                    "{line}"
+                );
+            }
+            None => assert_eq!(&cells[1..3], &["-", "-"], "{line}"),
+        }
+    }
+    assert!(lines[header + 10].starts_with("* local pass "), "{text}");
+    assert!(out.path().join("bench/summary.csv").exists(), "{text}");
+}
