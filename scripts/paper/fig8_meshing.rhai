@@ -2,9 +2,8 @@
 // discontinuities, D0 only, and D0 + D1 + D2, from the medium global
 // solution; mesh overlay (top row) and shaded floor (bottom row).
 //
-// ARGS: the shading method (default B). The paper used method D; in this
-// build method D (and C) on the exhibit room did not finish in minutes
-// (see docs/results.md), so B is the default; pass D to try it.
+// ARGS: the shading method (default B). The paper used method D, and
+// run_all.sh passes D (about 2 s for the three meshes).
 // Plain CDT (min_angle: 0) as in the paper.
 // Writes out/paper/fig8/: a<i>_mesh_<set>.png, b<i>_floor_<set>.png, table2.csv.
 // Run: target/release/penumbra run scripts/paper/fig8_meshing.rhai
