@@ -631,6 +631,7 @@ pub fn ray_visibility(
     let mut rng = SplitMix64::new(seed);
     let side = (n as f64).sqrt().ceil().max(1.0) as u32;
     let strata = side * side;
+    let (receiver_fan, source_fan) = (Fan::new(receiver.outline), Fan::new(source.outline));
     let mut out = RaySample {
         open: 0,
         w_open: 0.0,
@@ -641,8 +642,8 @@ pub fn ray_visibility(
         // decorrelate without another random permutation.
         let sr = k % strata;
         let ss = (k.wrapping_mul(7).wrapping_add(3)) % strata;
-        let pr = stratum_point(receiver.outline, sr, side, &mut rng);
-        let ps = stratum_point(source.outline, ss, side, &mut rng);
+        let pr = stratum_point(&receiver_fan, sr, side, &mut rng);
+        let ps = stratum_point(&source_fan, ss, side, &mut rng);
         let d = ps - pr;
         let r2 = d.length_squared();
         let w = if r2 > 0.0 {
@@ -694,50 +695,91 @@ fn separated(c: &crate::scene::Polygon, r: VisNode<'_>, s: VisNode<'_>, eps: f64
 /// A jittered point in stratum `index` of a `side × side` grid over the unit
 /// square, mapped onto the convex polygon area-uniformly (fan triangles
 /// chosen by cumulative area along u, then the square-root warp).
-fn stratum_point(points: &[DVec3], index: u32, side: u32, rng: &mut SplitMix64) -> DVec3 {
+fn stratum_point(fan: &Fan<'_>, index: u32, side: u32, rng: &mut SplitMix64) -> DVec3 {
     let (i, j) = (index % side, index / side);
     let u = (i as f64 + rng.next_f64()) / side as f64;
     let v = (j as f64 + rng.next_f64()) / side as f64;
-    sample_convex(points, u, v)
+    fan.sample(u, v)
 }
 
 /// Maps (u, v) ∈ [0, 1]² to a point of the convex polygon `points`,
 /// area-uniformly and continuously in u within each fan triangle, so
 /// stratified (u, v) give stratified points.
 pub fn sample_convex(points: &[DVec3], u: f64, v: f64) -> DVec3 {
-    let k = points.len();
-    if k == 0 {
-        return DVec3::ZERO;
-    }
-    if k < 3 {
-        return points[0];
-    }
-    let o = points[0];
-    // Twice over the fan rather than a Vec of its areas: this runs for
-    // every visibility ray, and the allocation was most of its cost.
-    let area = |i: usize| (points[i] - o).cross(points[i + 1] - o).length();
-    let total: f64 = (1..k - 1).map(area).sum();
-    if total <= 0.0 {
-        return o;
-    }
-    let mut target = u.clamp(0.0, 1.0) * total;
-    let (mut t, mut at) = (k - 3, 0.0);
-    for i in 1..k - 1 {
-        let a = area(i);
-        if target <= a || i == k - 2 {
-            (t, at) = (i - 1, a);
-            break;
+    Fan::new(points).sample(u, v)
+}
+
+/// Most vertices whose fan areas [`Fan`] keeps; beyond, it recomputes them
+/// per sample.
+const FAN_CACHE: usize = 16;
+
+/// A convex polygon's triangle fan from its first vertex with the twice
+/// areas of its triangles, computed once for all the samples of a ray
+/// batch (recomputing them per ray was a sixth of a global pass's time).
+struct Fan<'a> {
+    points: &'a [DVec3],
+    areas: [f64; FAN_CACHE],
+    total: f64,
+}
+
+impl<'a> Fan<'a> {
+    fn new(points: &'a [DVec3]) -> Fan<'a> {
+        let mut fan = Fan {
+            points,
+            areas: [0.0; FAN_CACHE],
+            total: 0.0,
+        };
+        if points.len() >= 3 {
+            let o = points[0];
+            for i in 1..points.len() - 1 {
+                let a = (points[i] - o).cross(points[i + 1] - o).length();
+                if i < FAN_CACHE {
+                    fan.areas[i] = a;
+                }
+                fan.total += a;
+            }
         }
-        target -= a;
+        fan
     }
-    let uu = if at > 0.0 {
-        (target / at).clamp(0.0, 1.0)
-    } else {
-        0.5
-    };
-    let su = uu.sqrt();
-    let (b, c) = (points[t + 1], points[t + 2]);
-    o * (1.0 - su) + b * (su * (1.0 - v)) + c * (su * v)
+
+    /// Twice the area of fan triangle (0, i, i + 1).
+    fn area(&self, i: usize) -> f64 {
+        if i < FAN_CACHE && self.total > 0.0 {
+            return self.areas[i];
+        }
+        let o = self.points[0];
+        (self.points[i] - o).cross(self.points[i + 1] - o).length()
+    }
+
+    fn sample(&self, u: f64, v: f64) -> DVec3 {
+        let points = self.points;
+        let k = points.len();
+        if k == 0 {
+            return DVec3::ZERO;
+        }
+        if k < 3 || self.total <= 0.0 {
+            return points[0];
+        }
+        let o = points[0];
+        let mut target = u.clamp(0.0, 1.0) * self.total;
+        let (mut t, mut at) = (k - 3, 0.0);
+        for i in 1..k - 1 {
+            let a = self.area(i);
+            if target <= a || i == k - 2 {
+                (t, at) = (i - 1, a);
+                break;
+            }
+            target -= a;
+        }
+        let uu = if at > 0.0 {
+            (target / at).clamp(0.0, 1.0)
+        } else {
+            0.5
+        };
+        let su = uu.sqrt();
+        let (b, c) = (points[t + 1], points[t + 2]);
+        o * (1.0 - su) + b * (su * (1.0 - v)) + c * (su * v)
+    }
 }
 
 /// SplitMix64: a tiny, well-mixed deterministic generator for ray jitter.
