@@ -345,9 +345,20 @@ pub struct GlobalSolution {
     pub min_area: f64,
     /// Subdivision mode used.
     pub subdivision: Subdivision,
+    /// Per polygon, the visibility its leaves have of the sources of
+    /// significant partial links held by their ancestors, as the last
+    /// gather used it: sorted ((leaf, node holding the link, link index),
+    /// V). The local pass's stored visibility is this where it exists, so
+    /// a box's footprint does not receive the visibility its ancestor node
+    /// averaged over the floor around it.
+    pub leaf_visibility: Vec<Vec<LeafVisibility>>,
     /// Statistics.
     pub stats: GlobalStats,
 }
+
+/// One entry of [`GlobalSolution::leaf_visibility`]: ((leaf, node holding
+/// the link, link index), V).
+pub type LeafVisibility = ((NodeIndex, NodeIndex, u32), f64);
 
 /// Runs initial linking, then [`global_pass_with_links`].
 pub fn global_pass(
@@ -543,6 +554,10 @@ pub fn global_pass_with_links(
         0.0
     };
     stats.seconds_total = start.elapsed().as_secs_f64() + stats.seconds_linking;
+    let leaf_visibility = rows
+        .iter()
+        .map(|r| r.as_deref().map_or_else(Vec::new, solve::leaf_visibilities))
+        .collect();
     Ok(GlobalSolution {
         hierarchy,
         primary_sources: links.primary_sources.clone(),
@@ -554,6 +569,7 @@ pub fn global_pass_with_links(
         tolerance_scale: scale,
         min_area,
         subdivision: mode,
+        leaf_visibility,
         stats,
     })
 }

@@ -9,6 +9,23 @@ use crate::geom::{DVec2, DVec3};
 use crate::scene::{PolygonId, Spectrum};
 
 impl GlobalSolution {
+    /// The visibility leaf `leaf` of polygon `polygon` had of the source of
+    /// link `link` of its ancestor `holder` in the last gather, when it was
+    /// computed for the leaf itself (see [`GlobalSolution::leaf_visibility`]).
+    pub fn leaf_visibility_of(
+        &self,
+        polygon: PolygonId,
+        leaf: NodeIndex,
+        holder: NodeIndex,
+        link: u32,
+    ) -> Option<f64> {
+        let list = self.leaf_visibility.get(polygon)?;
+        let key = (leaf, holder, link);
+        list.binary_search_by_key(&key, |&(k, _)| k)
+            .ok()
+            .map(|i| list[i].1)
+    }
+
     /// The tree of polygon `id`.
     pub fn tree(&self, id: PolygonId) -> Option<&Tree> {
         self.hierarchy.trees.get(id)

@@ -177,6 +177,21 @@ pub(crate) fn leaf_rows(
     rows
 }
 
+/// The leaf visibilities of `rows` (see [`leaf_visibility`]) as sorted
+/// ((leaf, node holding the link, link index), V) entries.
+pub(crate) fn leaf_visibilities(rows: &[LeafRow]) -> Vec<super::LeafVisibility> {
+    let mut out: Vec<_> = rows
+        .iter()
+        .flat_map(|r| {
+            r.origins
+                .iter()
+                .filter_map(move |o| o.v.map(|v| ((r.leaf, o.node, o.link), v)))
+        })
+        .collect();
+    out.sort_by_key(|&(k, _)| k);
+    out
+}
+
 /// Recomputes the source parts (and leaf visibilities) of every row from
 /// the radiosities in `snapshot`, keeping the geometric factors: rows
 /// cached since an early iteration descended sources that were still dark.

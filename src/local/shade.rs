@@ -189,7 +189,8 @@ impl<'a> Shader<'a> {
         let q = Self::off_outline(tree, q);
         let x = tree.frame.to_world(q);
         let n = tree.frame.n;
-        let mut sum = self.gather(tree, 0, q, x, n);
+        let leaf = tree.locate(q);
+        let mut sum = self.gather(tree, 0, q, x, n, leaf);
         // Occluded initial links to primary sources: the global pass's
         // sampling found them blocked; exact visibility may disagree.
         if matches!(self.method, Method::C | Method::D) {
@@ -209,10 +210,23 @@ impl<'a> Shader<'a> {
             .filter(move |l| l.receiver.polygon == id)
     }
 
-    fn gather(&self, tree: &Tree, i: NodeIndex, q: DVec2, x: DVec3, n: DVec3) -> Spectrum {
+    /// The links on the path from node `i` down to `q`; `leaf` is the leaf
+    /// holding `q` (ties on a cut go left), whose own visibility of an
+    /// ancestor's partial source, where the global pass computed one,
+    /// stands for the link's stored V.
+    #[allow(clippy::too_many_arguments)]
+    fn gather(
+        &self,
+        tree: &Tree,
+        i: NodeIndex,
+        q: DVec2,
+        x: DVec3,
+        n: DVec3,
+        leaf: NodeIndex,
+    ) -> Spectrum {
         let node = &tree.nodes[i as usize];
         let mut s = Spectrum::ZERO;
-        for l in &node.links {
+        for (k, l) in node.links.iter().enumerate() {
             let exact = match self.method {
                 Method::C => true,
                 Method::D => self.is_primary(l.source.polygon),
@@ -223,25 +237,39 @@ impl<'a> Shader<'a> {
                     s += self.source_radiosity(l.source) * t.fv;
                 }
             } else {
-                s += self.stored_visibility_term(l, x, n);
+                let v = self
+                    .global
+                    .leaf_visibility_of(tree.polygon, leaf, i, k as u32)
+                    .unwrap_or(l.v);
+                s += self.stored_visibility_term(l, x, n, v);
             }
         }
         if let (Some([a, b]), Some(cut)) = (node.children, node.cut) {
             let d = cut.signed_distance(q);
             let tol = Self::tol(tree);
             s += if d.abs() <= tol {
-                (self.gather(tree, a, q, x, n) + self.gather(tree, b, q, x, n)) * 0.5
+                (self.gather(tree, a, q, x, n, leaf) + self.gather(tree, b, q, x, n, leaf)) * 0.5
             } else if d > 0.0 {
-                self.gather(tree, a, q, x, n)
+                self.gather(tree, a, q, x, n, leaf)
             } else {
-                self.gather(tree, b, q, x, n)
+                self.gather(tree, b, q, x, n, leaf)
             };
         }
         s
     }
 
-    /// Σ F(x, S')·V·B_S' for a link with its stored visibility V, over the
-    /// parts S' of the source node: the source is descended while its
+    /// Σ F(x, S')·V·B_S' for a link with its stored visibility `v`, over
+    /// the parts S' of the source node.
+    ///
+    /// `v` is the visibility the global pass gathered the link with at the
+    /// leaf holding `x`: the leaf's own for a significant partial link held
+    /// by an ancestor, else the link's. The link's alone is an average over
+    /// its receiver node, so a box's footprint on the floor got the floor's
+    /// visibility, and the floor around it less than its own: Cornell box at
+    /// tolerance 0.05, 4.4 → 3.2 % from the path tracer (floor 0.972 →
+    /// 0.998, ceiling 0.927 → 0.971 of it).
+    ///
+    /// The source is descended while its
     /// leaves' radiosity varies enough, seen from `x`, to matter (ρ F
     /// (B_max − B_min) above [`SOURCE_DESCENT`] × ε).
     ///
@@ -252,7 +280,7 @@ impl<'a> Shader<'a> {
     /// carries half of `x`'s form factor but a coarse node average would
     /// credit it with the radiosity of the source's far side (a sun patch
     /// across the floor lighting the foot of a wall).
-    fn stored_visibility_term(&self, l: &Link, x: DVec3, n: DVec3) -> Spectrum {
+    fn stored_visibility_term(&self, l: &Link, x: DVec3, n: DVec3, v: f64) -> Spectrum {
         let Some(tree) = self.tree(l.source.polygon) else {
             return Spectrum::ZERO;
         };
@@ -269,7 +297,7 @@ impl<'a> Shader<'a> {
             && self.smooth(l)
             && rho * l.f_max * (node.b_max - node.b_min).max_channel() <= threshold
         {
-            return node.radiosity * (l.f * l.v);
+            return node.radiosity * (l.f * v);
         }
         let Some(outlines) = self.outlines.get(l.source.polygon) else {
             return Spectrum::ZERO;
@@ -301,7 +329,7 @@ impl<'a> Shader<'a> {
         let plain = || {
             parts
                 .iter()
-                .fold(Spectrum::ZERO, |s, &(i, f)| s + radiosity(i) * (f * l.v))
+                .fold(Spectrum::ZERO, |s, &(i, f)| s + radiosity(i) * (f * v))
         };
         if l.visibility != Visibility::Partial || parts.len() < 2 {
             return plain();
@@ -324,7 +352,7 @@ impl<'a> Shader<'a> {
                 u64::from(i),
             ]);
             self.counters.visibility.fetch_add(1, Ordering::Relaxed);
-            let v = ray_visibility(
+            let seen = ray_visibility(
                 self.tracer,
                 VisNode {
                     polygon: l.receiver.polygon,
@@ -341,11 +369,11 @@ impl<'a> Shader<'a> {
             )
             .fraction(PART_RAYS);
             f_all += f;
-            w_all += f * v;
-            weighted += radiosity(i) * (f * v);
+            w_all += f * seen;
+            weighted += radiosity(i) * (f * seen);
         }
         if w_all > 0.0 {
-            weighted * (f_all * l.v / w_all)
+            weighted * (f_all * v / w_all)
         } else {
             plain()
         }
