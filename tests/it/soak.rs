@@ -12,14 +12,15 @@
 //! and `SOAK_DETAIL` (per-polygon arrivals) are probes for the energy
 //! balance.
 //!
-//! Last run (seeds 0..500, low accuracy, session 4, load ≈ 2): 430 s,
-//! 10,409 polygons, 226,029 leaves, 853,934 elements; no panic, no stage
-//! error, one scene stopped at a budget; peak memory (VmHWM) 106 MB;
-//! slowest scene 25 s (seed 390). The energy promise is *not* met for
-//! every scene: median imbalance 0.96 %, 90th percentile 3.9 %, worst
-//! 27 % (seed 125, a quad coincident with the floor: both receive the
-//! light, the tracer's rays hit only one); 261 of 499 within 1 %, 143
-//! within 0.5 %. Session 3's run: median 1.8 %, 90th percentile 5.3 %,
+//! Last run (seeds 0..500, low accuracy, session 5, load ≈ 2–3): 491 s,
+//! 10,409 polygons, 226,024 leaves, 876,628 elements (the local pass now
+//! refines adaptively); no panic, no stage error, one scene stopped at a
+//! budget; peak memory (VmHWM) 100 MB; slowest scene 14.8 s (seed 390).
+//! The energy promise is *not* met for every scene: median imbalance
+//! 0.94 %, 90th percentile 3.9 %, worst 27 % (seed 125, a quad coincident
+//! with the floor: both receive the light, the tracer's rays hit only
+//! one); 262 of 499 within 1 %, 142 within 0.5 %. Session 4's: median
+//! 0.96 %, 261 within 1 %, 430 s. Session 3's run: median 1.8 %, 90th percentile 5.3 %,
 //! 159 within 1 %, 126 s; the difference is the gather's descent into
 //! non-uniform sources (global::solve, "Non-uniform sources"), which also
 //! costs the time. What remains is mostly large polygons left as one leaf
