@@ -481,6 +481,64 @@ fn a_lamp_gathers_the_bright_spot_it_faces() {
     );
 }
 
+/// Method B (D's secondary links) does not light the floor under a box:
+/// the footprint's leaves see nothing of the walls, and Shade uses the
+/// visibility the global gather gave those leaves, not the average over
+/// the floor node holding the wall's link (which lit the footprint with
+/// the floor's visibility, and left the floor around it darker than its
+/// leaves).
+#[test]
+fn method_b_does_not_light_the_floor_under_a_box() {
+    let mut s = Scene::new();
+    let room = s
+        .add_room(DVec3::ZERO, DVec3::new(2.0, 2.0, 2.0), material(0.7, 0.0))
+        .unwrap();
+    let floor = room[0];
+    s.add_quad(
+        DVec3::new(0.8, 1.9, 0.8),
+        DVec3::new(0.4, 0.0, 0.0),
+        DVec3::new(0.0, 0.0, 0.4),
+        material(0.0, 30.0),
+    )
+    .unwrap();
+    s.add_box(
+        DVec3::new(0.5, 0.0, 0.6),
+        DVec3::new(1.3, 0.7, 1.4),
+        material(0.7, 0.0),
+    )
+    .unwrap();
+    let tracer = Tracer::new(&s);
+    let c = Control::none();
+    let d = penumbra::disc::locate(&s, &tracer, &Default::default(), &c).unwrap();
+    let g = global_pass(
+        &s,
+        &tracer,
+        Some(&d),
+        &GlobalOptions::with_accuracy(Accuracy::Medium),
+        &c,
+    )
+    .unwrap();
+    let average = g.average_radiosity(floor).unwrap()[0];
+    for method in [penumbra::local::Method::B, penumbra::local::Method::D] {
+        let lopts = penumbra::local::LocalOptions {
+            method,
+            ..Default::default()
+        };
+        let l = penumbra::local::local_pass(&s, &tracer, &g, Some(&d), &lopts, &c).unwrap();
+        for p in [
+            DVec3::new(0.9, 0.0, 1.0),
+            DVec3::new(0.6, 0.0, 0.7),
+            DVec3::new(1.2, 0.0, 1.3),
+        ] {
+            let b = l.radiosity(floor, p).unwrap()[0];
+            assert!(
+                b < 0.02 * average,
+                "method {method:?} under the box at {p}: {b} (floor average {average})"
+            );
+        }
+    }
+}
+
 /// Method D shades an indirectly lit ceiling with what the global
 /// solution's own leaves send it: a cosine-weighted ray gather of the
 /// leaf radiosities (method A values at the hit points) from ceiling
