@@ -1,1 +1,0 @@
-let x = "x"; loop { x += x; }
