@@ -66,25 +66,38 @@ pub(crate) fn contacts_on(
         if !pos {
             continue;
         }
-        let (p2, q2) = (pa.frame.to_local(p), pa.frame.to_local(q));
-        let Some((t0, t1)) = pa.outline.clip_segment(p2, q2, 0.0) else {
-            continue;
-        };
-        if t1 <= t0 {
-            continue;
-        }
-        let d = q2 - p2;
-        out.push(RawSegment {
-            receiver: a,
-            segment: Segment {
-                a: p2 + d * t0,
-                b: p2 + d * t1,
-                order: Order::D0,
-                source: b,
-                occluder: b,
-            },
-        });
+        push_clipped(pa, a, b, p, q, out);
     }
+}
+
+/// Pushes the world segment p–q, clipped to `pa`, as a D0 segment of `a`
+/// caused by `b` (nothing when it misses `pa`).
+fn push_clipped(
+    pa: &Polygon,
+    a: PolygonId,
+    b: PolygonId,
+    p: DVec3,
+    q: DVec3,
+    out: &mut Vec<RawSegment>,
+) {
+    let (p2, q2) = (pa.frame.to_local(p), pa.frame.to_local(q));
+    let Some((t0, t1)) = pa.outline.clip_segment(p2, q2, 0.0) else {
+        return;
+    };
+    if t1 <= t0 {
+        return;
+    }
+    let d = q2 - p2;
+    out.push(RawSegment {
+        receiver: a,
+        segment: Segment {
+            a: p2 + d * t0,
+            b: p2 + d * t1,
+            order: Order::D0,
+            source: b,
+            occluder: b,
+        },
+    });
 }
 
 /// The largest gap any polygon of `scene` can hug another at
@@ -122,25 +135,7 @@ fn footprint_on(
     }
     let k = pb.vertices.len();
     for i in 0..k {
-        let p2 = pa.frame.to_local(pb.vertices[i]);
-        let q2 = pa.frame.to_local(pb.vertices[(i + 1) % k]);
-        let Some((t0, t1)) = pa.outline.clip_segment(p2, q2, 0.0) else {
-            continue;
-        };
-        if t1 <= t0 {
-            continue;
-        }
-        let d = q2 - p2;
-        out.push(RawSegment {
-            receiver: a,
-            segment: Segment {
-                a: p2 + d * t0,
-                b: p2 + d * t1,
-                order: Order::D0,
-                source: b,
-                occluder: b,
-            },
-        });
+        push_clipped(pa, a, b, pb.vertices[i], pb.vertices[(i + 1) % k], out);
     }
     true
 }

@@ -261,12 +261,7 @@ impl ToleranceScale {
     }
 
     fn of(hierarchy: &Hierarchy, emission: &[Spectrum]) -> Option<ToleranceScale> {
-        let mut best = 0.0f64;
-        for (t, e) in hierarchy.trees.iter().zip(emission) {
-            for n in t.nodes.iter().filter(|n| n.is_leaf()) {
-                best = best.max((n.radiosity - *e).max_channel());
-            }
-        }
+        let best = hierarchy.brightest_reflected(emission);
         (best > 0.0 && best.is_finite()).then_some(ToleranceScale::Reflected(best))
     }
 }
@@ -297,6 +292,18 @@ impl Hierarchy {
             })
             .collect();
         Hierarchy { trees }
+    }
+
+    /// The largest reflected radiosity (radiosity minus `emission`, largest
+    /// channel) of any leaf; 0 when nothing reflects light.
+    pub fn brightest_reflected(&self, emission: &[Spectrum]) -> f64 {
+        let mut best = 0.0f64;
+        for (t, e) in self.trees.iter().zip(emission) {
+            for n in t.nodes.iter().filter(|n| n.is_leaf()) {
+                best = best.max((n.radiosity - *e).max_channel());
+            }
+        }
+        best
     }
 
     /// A node.

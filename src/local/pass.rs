@@ -205,7 +205,7 @@ pub fn local_pass(
     let shader = Shader::new(scene, tracer, global, options.method);
     let adapt = options.adaptive_tolerance.map(|tolerance| AdaptOptions {
         tolerance,
-        floor: ADAPTIVE_FLOOR * brightest_reflected(global),
+        floor: ADAPTIVE_FLOOR * reflected_scale(global),
         max_rounds: options.max_rounds.max(1),
         mesh: options.mesh,
     });
@@ -254,17 +254,8 @@ pub fn local_pass(
 
 /// The largest reflected radiosity (B − E, largest channel) of any global
 /// leaf, or a millionth of the brightest emission when nothing reflects.
-fn brightest_reflected(global: &GlobalSolution) -> f64 {
-    let reflected = global
-        .hierarchy
-        .trees
-        .iter()
-        .zip(&global.emission)
-        .flat_map(|(tree, &e)| {
-            tree.leaves()
-                .map(move |i| (tree.nodes[i as usize].radiosity - e).max_channel())
-        })
-        .fold(0.0, f64::max);
+fn reflected_scale(global: &GlobalSolution) -> f64 {
+    let reflected = global.hierarchy.brightest_reflected(&global.emission);
     let emitted = global
         .emission
         .iter()

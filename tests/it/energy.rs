@@ -481,26 +481,31 @@ fn a_lamp_gathers_the_bright_spot_it_faces() {
     );
 }
 
-/// Method B (D's secondary links) does not light the floor under a box:
-/// the footprint's leaves see nothing of the walls, and Shade uses the
-/// visibility the global gather gave those leaves, not the average over
-/// the floor node holding the wall's link (which lit the footprint with
-/// the floor's visibility, and left the floor around it darker than its
-/// leaves).
-#[test]
-fn method_b_does_not_light_the_floor_under_a_box() {
+/// A 2 m room (reflectance 0.7) with a box on the floor and a 0.4 m lamp
+/// (E = 30) facing down at height `lamp_y`, solved at medium with its
+/// discontinuities: (scene, room faces, tracer, discontinuities, solution).
+fn lamp_room(
+    lamp_y: f64,
+) -> (
+    Scene,
+    Vec<usize>,
+    Tracer,
+    penumbra::disc::DiscontinuitySet,
+    GlobalSolution,
+) {
     let mut s = Scene::new();
     let room = s
         .add_room(DVec3::ZERO, DVec3::new(2.0, 2.0, 2.0), material(0.7, 0.0))
         .unwrap();
-    let floor = room[0];
-    s.add_quad(
-        DVec3::new(0.8, 1.9, 0.8),
-        DVec3::new(0.4, 0.0, 0.0),
-        DVec3::new(0.0, 0.0, 0.4),
-        material(0.0, 30.0),
-    )
-    .unwrap();
+    let lamp = s
+        .add_quad(
+            DVec3::new(0.8, lamp_y, 0.8),
+            DVec3::new(0.4, 0.0, 0.0),
+            DVec3::new(0.0, 0.0, 0.4),
+            material(0.0, 30.0),
+        )
+        .unwrap();
+    assert!(s.polygons[lamp].normal().y < 0.0);
     s.add_box(
         DVec3::new(0.5, 0.0, 0.6),
         DVec3::new(1.3, 0.7, 1.4),
@@ -510,14 +515,22 @@ fn method_b_does_not_light_the_floor_under_a_box() {
     let tracer = Tracer::new(&s);
     let c = Control::none();
     let d = penumbra::disc::locate(&s, &tracer, &Default::default(), &c).unwrap();
-    let g = global_pass(
-        &s,
-        &tracer,
-        Some(&d),
-        &GlobalOptions::with_accuracy(Accuracy::Medium),
-        &c,
-    )
-    .unwrap();
+    let opts = GlobalOptions::with_accuracy(Accuracy::Medium);
+    let g = global_pass(&s, &tracer, Some(&d), &opts, &c).unwrap();
+    (s, room, tracer, d, g)
+}
+
+/// Method B (D's secondary links) does not light the floor under a box:
+/// the footprint's leaves see nothing of the walls, and Shade uses the
+/// visibility the global gather gave those leaves, not the average over
+/// the floor node holding the wall's link (which lit the footprint with
+/// the floor's visibility, and left the floor around it darker than its
+/// leaves).
+#[test]
+fn method_b_does_not_light_the_floor_under_a_box() {
+    let (s, room, tracer, d, g) = lamp_room(1.9);
+    let floor = room[0];
+    let c = Control::none();
     let average = g.average_radiosity(floor).unwrap()[0];
     for method in [penumbra::local::Method::B, penumbra::local::Method::D] {
         let lopts = penumbra::local::LocalOptions {
@@ -560,32 +573,10 @@ fn method_b_does_not_light_the_floor_under_a_box() {
 /// not resolve.
 #[test]
 fn an_indirectly_lit_ceiling_gathers_what_the_leaves_send() {
-    let mut s = Scene::new();
-    let room = s
-        .add_room(DVec3::ZERO, DVec3::new(2.0, 2.0, 2.0), material(0.7, 0.0))
-        .unwrap();
+    // The lamp just under the ceiling, so the ceiling gets indirect light only.
+    let (s, room, tracer, d, g) = lamp_room(1.999);
     let ceiling = room[1];
-    // A lamp just under the ceiling facing down, a box on the floor.
-    let lamp = s
-        .add_quad(
-            DVec3::new(0.8, 1.999, 0.8),
-            DVec3::new(0.4, 0.0, 0.0),
-            DVec3::new(0.0, 0.0, 0.4),
-            material(0.0, 30.0),
-        )
-        .unwrap();
-    assert!(s.polygons[lamp].normal().y < 0.0);
-    s.add_box(
-        DVec3::new(0.5, 0.0, 0.6),
-        DVec3::new(1.3, 0.7, 1.4),
-        material(0.7, 0.0),
-    )
-    .unwrap();
-    let tracer = Tracer::new(&s);
     let c = Control::none();
-    let d = penumbra::disc::locate(&s, &tracer, &Default::default(), &c).unwrap();
-    let opts = GlobalOptions::with_accuracy(Accuracy::Medium);
-    let g = global_pass(&s, &tracer, Some(&d), &opts, &c).unwrap();
     let lopts = penumbra::local::LocalOptions {
         method: penumbra::local::Method::D,
         ..Default::default()
