@@ -307,11 +307,7 @@ fn estimate(
         };
     }
     let tol = (FF_ABS_TOL + FF_REL_TOL * coarse.abs()) * full_area;
-    let part_area: f64 = tris.iter().map(|t| t.1).sum();
-    let mut acc = 0.0;
-    for (t, a, m) in tris {
-        acc += adapt(&t, a, m, tol * a / part_area, 0, &ff, &mut lo, &mut hi);
-    }
+    let acc = adapt(&tris, tol, &ff, &mut lo, &mut hi);
     let f = acc / full_area;
     FormFactorEstimate {
         f,
@@ -424,40 +420,126 @@ fn tri_rule(t: &[DVec3; 3], f: &impl Fn(DVec3) -> f64, lo: &mut f64, hi: &mut f6
     s / 3.0
 }
 
-/// Integral of `f` over the triangle `t` (area `a`, coarse mean `m`) to the
-/// absolute tolerance `tol`.
-#[allow(clippy::too_many_arguments)]
-fn adapt(
-    t: &[DVec3; 3],
-    a: f64,
-    m: f64,
-    tol: f64,
+/// One triangle of [`adapt`]'s partition with its two estimates: the
+/// degree-2 rule on it (`coarse`, a mean) and on its four midpoint children
+/// (`kids`, their means); `error` = |fine − coarse| × area, the estimate
+/// of the coarse integral's error (the fine one is far better).
+struct Piece {
+    t: [DVec3; 3],
+    area: f64,
+    kids: [f64; 4],
+    error: f64,
     depth: u32,
+}
+
+impl Piece {
+    fn children(t: &[DVec3; 3]) -> [[DVec3; 3]; 4] {
+        let (m01, m12, m20) = (
+            0.5 * (t[0] + t[1]),
+            0.5 * (t[1] + t[2]),
+            0.5 * (t[2] + t[0]),
+        );
+        [
+            [t[0], m01, m20],
+            [m01, t[1], m12],
+            [m20, m12, t[2]],
+            [m12, m20, m01],
+        ]
+    }
+
+    fn new(
+        t: [DVec3; 3],
+        area: f64,
+        coarse: f64,
+        depth: u32,
+        f: &impl Fn(DVec3) -> f64,
+        lo: &mut f64,
+        hi: &mut f64,
+    ) -> Piece {
+        let kids = Self::children(&t);
+        let kids: [f64; 4] = std::array::from_fn(|i| tri_rule(&kids[i], f, lo, hi));
+        let fine = 0.25 * kids.iter().sum::<f64>();
+        Piece {
+            t,
+            area,
+            kids,
+            error: (fine - coarse).abs() * area,
+            depth,
+        }
+    }
+
+    fn integral(&self) -> f64 {
+        0.25 * self.area * self.kids.iter().sum::<f64>()
+    }
+}
+
+impl PartialEq for Piece {
+    fn eq(&self, other: &Self) -> bool {
+        self.cmp(other) == std::cmp::Ordering::Equal
+    }
+}
+impl Eq for Piece {}
+impl PartialOrd for Piece {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl Ord for Piece {
+    /// By error; ties by depth, then vertices, so the order (and the
+    /// result) never depends on how the heap happens to be laid out.
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        self.error
+            .total_cmp(&other.error)
+            .then(other.depth.cmp(&self.depth))
+            .then_with(|| {
+                let key = |p: &Piece| p.t.map(|v| v.to_array().map(f64::to_bits));
+                key(self).cmp(&key(other))
+            })
+    }
+}
+
+/// Integral of `f` over the triangles `tris` (each with its area and coarse
+/// mean) to the absolute tolerance `tol`, globally adaptive: the piece with
+/// the largest error estimate is split until the estimates sum to `tol`
+/// (or every remaining piece is `FF_MAX_DEPTH` deep). Splitting where the
+/// error is, instead of giving each piece a share of `tol` by its area,
+/// halved the point factors of the gallery's initial linking, where shared
+/// edges grade the pieces towards them.
+fn adapt(
+    tris: &[([DVec3; 3], f64, f64)],
+    tol: f64,
     f: &impl Fn(DVec3) -> f64,
     lo: &mut f64,
     hi: &mut f64,
 ) -> f64 {
-    let (m01, m12, m20) = (
-        0.5 * (t[0] + t[1]),
-        0.5 * (t[1] + t[2]),
-        0.5 * (t[2] + t[0]),
-    );
-    let kids = [
-        [t[0], m01, m20],
-        [m01, t[1], m12],
-        [m20, m12, t[2]],
-        [m12, m20, m01],
-    ];
-    let means: [f64; 4] = std::array::from_fn(|i| tri_rule(&kids[i], f, lo, hi));
-    let fine = 0.25 * a * means.iter().sum::<f64>();
-    if (fine - a * m).abs() <= tol || depth >= FF_MAX_DEPTH {
-        return fine;
+    let mut heap = std::collections::BinaryHeap::with_capacity(4 * tris.len());
+    let mut done = 0.0;
+    let mut error = 0.0;
+    for &(t, a, m) in tris {
+        let p = Piece::new(t, a, m, 0, f, lo, hi);
+        error += p.error;
+        heap.push(p);
     }
-    let (qa, qt) = (0.25 * a, 0.25 * tol);
-    kids.iter()
-        .zip(means)
-        .map(|(k, mk)| adapt(k, qa, mk, qt, depth + 1, f, lo, hi))
-        .sum()
+    while error > tol {
+        let Some(p) = heap.pop() else { break };
+        error -= p.error;
+        if p.depth >= FF_MAX_DEPTH {
+            done += p.integral();
+            continue;
+        }
+        let (qa, kids) = (0.25 * p.area, Piece::children(&p.t));
+        for (k, m) in kids.into_iter().zip(p.kids) {
+            let c = Piece::new(k, qa, m, p.depth + 1, f, lo, hi);
+            error += c.error;
+            heap.push(c);
+        }
+    }
+    // Summed in heap order, which is fixed by the pieces themselves.
+    done + heap
+        .into_sorted_vec()
+        .iter()
+        .map(Piece::integral)
+        .sum::<f64>()
 }
 
 /// Vertex-weighted area centroid of a planar convex polygon in 3D.

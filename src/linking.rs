@@ -87,7 +87,8 @@ impl InitialLinks {
 enum PairLinks {
     Active(Link),
     Culled,
-    Occluded(Link, bool),
+    /// Kept (for the local pass) when a primary source is involved.
+    Occluded(Option<Link>),
 }
 
 /// Links every facing pair of polygons (see the module documentation).
@@ -141,47 +142,58 @@ pub fn initial_links(
                 if (s - r) % 64 == 0 {
                     control.check()?;
                 }
-                let (f_rs, f_sr) =
-                    node_to_node_pair(&pr.vertices, pr.frame.n, &ps.vertices, ps.frame.n);
+                let prim = is_primary[r] || is_primary[s];
+                let cull = |f: f64| !prim && f < options.cull_threshold;
+                let (rr, sr) = (NodeRef::root(r), NodeRef::root(s));
+                let ends = (
+                    LinkEnd {
+                        node: rr,
+                        outline: &pr.vertices,
+                        normal: pr.frame.n,
+                    },
+                    LinkEnd {
+                        node: sr,
+                        outline: &ps.vertices,
+                        normal: ps.frame.n,
+                    },
+                );
+                let pair = || node_to_node_pair(&pr.vertices, pr.frame.n, &ps.vertices, ps.frame.n);
+                let visibility =
+                    || estimate_visibility(scene, tracer, ends.0, ends.1, options.visibility_rays);
+                // Without a threshold nothing is culled, and the pairs
+                // found occluded (40 % in furnished rooms) need no form
+                // factor unless a primary source keeps them: rays first.
+                let (v, factors) = if options.cull_threshold > 0.0 && !prim {
+                    let (f_rs, f_sr) = pair();
+                    if cull(f_rs.f) && cull(f_sr.f) {
+                        out.push((s, [PairLinks::Culled, PairLinks::Culled]));
+                        continue;
+                    }
+                    (visibility(), Some((f_rs, f_sr)))
+                } else {
+                    (visibility(), None)
+                };
+                if v.class == Visibility::Occluded && !prim {
+                    out.push((s, [PairLinks::Occluded(None), PairLinks::Occluded(None)]));
+                    continue;
+                }
+                let (f_rs, f_sr) = factors.unwrap_or_else(pair);
                 if f_rs.f_max <= 0.0 && f_sr.f_max <= 0.0 {
                     continue;
                 }
-                let prim = is_primary[r] || is_primary[s];
-                let cull = |f: f64| !prim && f < options.cull_threshold;
-                let (cull_rs, cull_sr) = (cull(f_rs.f), cull(f_sr.f));
-                let (rr, sr) = (NodeRef::root(r), NodeRef::root(s));
-                let links = if cull_rs && cull_sr {
-                    [PairLinks::Culled, PairLinks::Culled]
-                } else {
-                    let v = estimate_visibility(
-                        scene,
-                        tracer,
-                        LinkEnd {
-                            node: rr,
-                            outline: &pr.vertices,
-                            normal: pr.frame.n,
-                        },
-                        LinkEnd {
-                            node: sr,
-                            outline: &ps.vertices,
-                            normal: ps.frame.n,
-                        },
-                        options.visibility_rays,
-                    );
-                    let make = |culled: bool, l: Link| {
-                        if v.class == Visibility::Occluded {
-                            PairLinks::Occluded(l, prim)
-                        } else if culled {
-                            PairLinks::Culled
-                        } else {
-                            PairLinks::Active(l)
-                        }
-                    };
-                    [
-                        make(cull_rs, Link::from_estimates(rr, sr, f_rs, v)),
-                        make(cull_sr, Link::from_estimates(sr, rr, f_sr, v)),
-                    ]
+                let make = |culled: bool, l: Link| {
+                    if v.class == Visibility::Occluded {
+                        PairLinks::Occluded(Some(l))
+                    } else if culled {
+                        PairLinks::Culled
+                    } else {
+                        PairLinks::Active(l)
+                    }
                 };
+                let links = [
+                    make(cull(f_rs.f), Link::from_estimates(rr, sr, f_rs, v)),
+                    make(cull(f_sr.f), Link::from_estimates(sr, rr, f_sr, v)),
+                ];
                 out.push((s, links));
             }
             let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
@@ -210,11 +222,9 @@ pub fn initial_links(
                         per_receiver[receiver].push(l);
                     }
                     PairLinks::Culled => stats.culled += 1,
-                    PairLinks::Occluded(l, prim) => {
+                    PairLinks::Occluded(kept) => {
                         stats.occluded += 1;
-                        if prim {
-                            occluded_primary.push(l);
-                        }
+                        occluded_primary.extend(kept);
                     }
                 }
             }

@@ -2,9 +2,9 @@
 //! holding it, averaged across leaf boundaries), polygon averages, leaves,
 //! and the root-to-leaf walk the local pass's Shade (paper Figure 5) needs.
 
-use super::GlobalSolution;
 use super::link::{Link, NodeIndex};
 use super::node::Tree;
+use super::{GlobalSolution, LeafVisibility};
 use crate::geom::{DVec2, DVec3};
 use crate::scene::{PolygonId, Spectrum};
 
@@ -24,6 +24,17 @@ impl GlobalSolution {
         list.binary_search_by_key(&key, |&(k, _)| k)
             .ok()
             .map(|i| list[i].1)
+    }
+
+    /// The own visibilities of leaf `leaf` of polygon `polygon` (see
+    /// [`GlobalSolution::leaf_visibility_of`]), sorted by (holder, link).
+    pub fn leaf_visibilities(&self, polygon: PolygonId, leaf: NodeIndex) -> &[LeafVisibility] {
+        let Some(list) = self.leaf_visibility.get(polygon) else {
+            return &[];
+        };
+        let a = list.partition_point(|&((l, _, _), _)| l < leaf);
+        let b = a + list[a..].partition_point(|&((l, _, _), _)| l == leaf);
+        &list[a..b]
     }
 
     /// The tree of polygon `id`.

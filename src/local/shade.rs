@@ -4,7 +4,7 @@
 use super::visible::visible_form_factor;
 use crate::formfactor::{VisNode, Visibility, point_polygon, ray_visibility, seed_from};
 use crate::geom::{DVec2, DVec3};
-use crate::global::{GlobalSolution, Link, NodeIndex, NodeRef, Tree};
+use crate::global::{GlobalSolution, LeafVisibility, Link, NodeIndex, NodeRef, Tree};
 use crate::scene::{Polygon, PolygonId, Scene, Spectrum};
 use crate::trace::Tracer;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -77,6 +77,12 @@ pub struct Shader<'a> {
     /// factors need them at every shading call, and building them there
     /// was a tenth of the gallery's shading time.
     outlines: Vec<Vec<Vec<DVec3>>>,
+    /// `[polygon][node][link]`: the link's stored F·B_s when it is shaded
+    /// with its average (smooth, from a source too uniform to descend; see
+    /// [`SMOOTH_FRACTION`]), decided once per link instead of at every
+    /// point: half the gallery's links, whose source nodes at every point
+    /// were the shading's main cache misses.
+    averaged: Vec<Vec<Vec<Option<Spectrum>>>>,
     /// Work counters.
     pub counters: ShadeCounters,
 }
@@ -123,14 +129,43 @@ impl<'a> Shader<'a> {
                 .map(Tree::world_outlines)
                 .collect()
         };
-        Shader {
+        let mut shader = Shader {
             scene,
             tracer,
             global,
             method,
             outlines,
+            averaged: Vec::new(),
             counters: ShadeCounters::default(),
+        };
+        if matches!(method, Method::B | Method::D) {
+            shader.averaged = global
+                .hierarchy
+                .trees
+                .iter()
+                .map(|t| {
+                    t.nodes
+                        .iter()
+                        .map(|node| node.links.iter().map(|l| shader.averaged_term(l)).collect())
+                        .collect()
+                })
+                .collect();
         }
+        shader
+    }
+
+    /// F·B_s of a link shaded with its stored average (see
+    /// [`Shader::averaged`]), or `None` when it needs point factors.
+    fn averaged_term(&self, l: &Link) -> Option<Spectrum> {
+        let node = self.global.hierarchy.node(l.source)?;
+        let rho = self
+            .global
+            .reflectance
+            .get(l.receiver.polygon)
+            .map_or(1.0, |r| r.max_channel());
+        let threshold = SOURCE_DESCENT * self.global.epsilon;
+        (self.smooth(l) && rho * l.f_max * (node.b_max - node.b_min).max_channel() <= threshold)
+            .then(|| node.radiosity * l.f)
     }
 
     /// The method.
@@ -189,7 +224,7 @@ impl<'a> Shader<'a> {
         let q = Self::off_outline(tree, q);
         let x = tree.frame.to_world(q);
         let n = tree.frame.n;
-        let leaf = tree.locate(q);
+        let leaf = self.global.leaf_visibilities(id, tree.locate(q));
         let mut sum = self.gather(tree, 0, q, x, n, leaf);
         // Occluded initial links to primary sources: the global pass's
         // sampling found them blocked; exact visibility may disagree.
@@ -203,17 +238,18 @@ impl<'a> Shader<'a> {
         emission + self.global.reflectance[id] * sum
     }
 
-    fn occluded_links(&self, id: PolygonId) -> impl Iterator<Item = &'a Link> + 'a {
-        self.global
-            .occluded_primary
-            .iter()
-            .filter(move |l| l.receiver.polygon == id)
+    fn occluded_links(&self, id: PolygonId) -> &'a [Link] {
+        // Sorted by (receiver, source).
+        let all = &self.global.occluded_primary;
+        let a = all.partition_point(|l| l.receiver.polygon < id);
+        let b = a + all[a..].partition_point(|l| l.receiver.polygon == id);
+        &all[a..b]
     }
 
-    /// The links on the path from node `i` down to `q`; `leaf` is the leaf
-    /// holding `q` (ties on a cut go left), whose own visibility of an
-    /// ancestor's partial source, where the global pass computed one,
-    /// stands for the link's stored V.
+    /// The links on the path from node `i` down to `q`; `leaf` holds the
+    /// own visibilities of the leaf holding `q` (ties on a cut go left),
+    /// which, where the global pass computed one for an ancestor's partial
+    /// source, stand for the link's stored V.
     #[allow(clippy::too_many_arguments)]
     fn gather(
         &self,
@@ -222,9 +258,13 @@ impl<'a> Shader<'a> {
         q: DVec2,
         x: DVec3,
         n: DVec3,
-        leaf: NodeIndex,
+        leaf: &[LeafVisibility],
     ) -> Spectrum {
         let node = &tree.nodes[i as usize];
+        let averaged = self
+            .averaged
+            .get(tree.polygon)
+            .and_then(|t| t.get(i as usize));
         let mut s = Spectrum::ZERO;
         for (k, l) in node.links.iter().enumerate() {
             let exact = match self.method {
@@ -237,11 +277,13 @@ impl<'a> Shader<'a> {
                     s += self.source_radiosity(l.source) * t.fv;
                 }
             } else {
-                let v = self
-                    .global
-                    .leaf_visibility_of(tree.polygon, leaf, i, k as u32)
-                    .unwrap_or(l.v);
-                s += self.stored_visibility_term(l, x, n, v);
+                let v = leaf
+                    .binary_search_by_key(&(i, k as u32), |&((_, h, j), _)| (h, j))
+                    .map_or(l.v, |e| leaf[e].1);
+                s += match averaged.and_then(|a| a.get(k)).copied().flatten() {
+                    Some(fb) => fb * v,
+                    None => self.stored_visibility_term(l, x, n, v),
+                };
             }
         }
         if let (Some([a, b]), Some(cut)) = (node.children, node.cut) {
@@ -290,21 +332,29 @@ impl<'a> Shader<'a> {
             .get(l.receiver.polygon)
             .map_or(1.0, |r| r.max_channel());
         let threshold = SOURCE_DESCENT * self.global.epsilon;
-        // A smooth link (see [`SMOOTH_FRACTION`]) from a source too uniform
-        // to be descended even at the largest factor it can have: the
-        // stored average, no point factor.
-        if let Some(node) = tree.nodes.get(l.source.node as usize)
-            && self.smooth(l)
-            && rho * l.f_max * (node.b_max - node.b_min).max_channel() <= threshold
-        {
-            return node.radiosity * (l.f * v);
-        }
         let Some(outlines) = self.outlines.get(l.source.polygon) else {
             return Spectrum::ZERO;
         };
+        // Most sources are not descended: one part, no allocation.
+        let (Some(root), Some(outline)) = (
+            tree.nodes.get(l.source.node as usize),
+            outlines.get(l.source.node as usize),
+        ) else {
+            return Spectrum::ZERO;
+        };
+        self.counters.form_factors.fetch_add(1, Ordering::Relaxed);
+        let f = point_polygon(x, n, outline, tree.frame.n);
+        if f <= 0.0 {
+            return Spectrum::ZERO;
+        }
+        let spread = (root.b_max - root.b_min).max_channel();
+        let children = match root.children {
+            Some(c) if rho * f * spread > threshold => c,
+            _ => return root.radiosity * (f * v),
+        };
         // (part, its point factor)
         let mut parts: Vec<(NodeIndex, f64)> = Vec::new();
-        let mut stack = vec![l.source.node];
+        let mut stack = vec![children[1], children[0]];
         while let Some(i) = stack.pop() {
             let (Some(node), Some(outline)) =
                 (tree.nodes.get(i as usize), outlines.get(i as usize))
