@@ -1081,6 +1081,38 @@ mod tests {
     }
 
     #[test]
+    fn node_to_node_wall_standing_on_a_floor_matches_howell() {
+        // A wall standing across the middle of a 1 × 2 floor, facing the
+        // floor's far half: the floor's front half shares the wall's foot
+        // like Howell C-14, the back half sees the wall's back (nothing), so
+        // F(floor → wall) is half the shared-edge factor. Exercises the
+        // front-part cut and the adaptive grading along the contact line.
+        for h in [0.25, 1.0, 3.0] {
+            let floor = [
+                DVec3::new(0.0, 0.0, 0.0),
+                DVec3::new(0.0, 0.0, 2.0),
+                DVec3::new(1.0, 0.0, 2.0),
+                DVec3::new(1.0, 0.0, 0.0),
+            ];
+            let wall = [
+                DVec3::new(0.0, 0.0, 1.0),
+                DVec3::new(1.0, 0.0, 1.0),
+                DVec3::new(1.0, h, 1.0),
+                DVec3::new(0.0, h, 1.0),
+            ];
+            let e = node_to_node(&floor, DVec3::Y, &wall, DVec3::Z);
+            let exact = 0.5 * howell_shared_edge(1.0, h, 1.0);
+            assert!(
+                rel_err(e.f, exact) < 2e-4,
+                "h {h}: {} vs {exact} ({:.1e})",
+                e.f,
+                rel_err(e.f, exact)
+            );
+            assert!(e.f_min == 0.0 && e.f <= e.f_max);
+        }
+    }
+
+    #[test]
     fn sample_convex_stays_inside() {
         let tri = [DVec3::ZERO, DVec3::X, DVec3::Y];
         for i in 0..10 {
