@@ -842,22 +842,30 @@ impl Pool {
         )
     }
 
+    /// The cell `key` and its eight neighbours, saturating: a coordinate
+    /// far beyond `tol`'s range casts to i64::MAX or MIN, whose neighbour
+    /// overflowed (fuzz crash 248e9349: 1e294 with tol 1e-9) or, without
+    /// overflow checks, wrapped to the far end of the grid.
+    fn neighbourhood((kx, ky): (i64, i64)) -> impl Iterator<Item = (i64, i64)> {
+        (-1..=1).flat_map(move |dx| {
+            (-1..=1).map(move |dy| (kx.saturating_add(dx), ky.saturating_add(dy)))
+        })
+    }
+
     fn add(&mut self, p: DVec2) -> usize {
-        let (kx, ky) = self.key(p);
-        for dx in -1..=1 {
-            for dy in -1..=1 {
-                if let Some(v) = self.cells.get(&(kx + dx, ky + dy)) {
-                    for &i in v {
-                        if (self.points[i] - p).length() <= self.tol {
-                            return i;
-                        }
+        let key = self.key(p);
+        for cell in Self::neighbourhood(key) {
+            if let Some(v) = self.cells.get(&cell) {
+                for &i in v {
+                    if (self.points[i] - p).length() <= self.tol {
+                        return i;
                     }
                 }
             }
         }
         self.points.push(p);
         let i = self.points.len() - 1;
-        self.cells.entry((kx, ky)).or_default().push(i);
+        self.cells.entry(key).or_default().push(i);
         i
     }
 }
@@ -983,4 +991,29 @@ fn arrange(
         })
         .collect();
     (pool.points, pieces)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pool_cells_saturate_at_the_ends_of_the_grid() {
+        for key in [(i64::MAX, i64::MIN), (i64::MIN, 0), (0, i64::MAX)] {
+            for (x, y) in Pool::neighbourhood(key) {
+                assert!(
+                    x.abs_diff(key.0) <= 1 && y.abs_diff(key.1) <= 1,
+                    "{key:?} → {x}, {y}"
+                );
+            }
+        }
+        // Points whose cells are at the grid's ends pool without panicking,
+        // far points stay apart and near ones merge.
+        let mut pool = Pool::new(1e-9);
+        let a = pool.add(DVec2::new(1e294, -1e294));
+        let b = pool.add(DVec2::new(-1e294, 1e294));
+        let c = pool.add(DVec2::new(1e294, -1e294));
+        assert_ne!(a, b);
+        assert_eq!(a, c);
+    }
 }
