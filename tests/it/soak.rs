@@ -12,7 +12,16 @@
 //! and `SOAK_DETAIL` (per-polygon arrivals) are probes for the energy
 //! balance.
 //!
-//! Last run (seeds 0..500, low accuracy, session 5, load ≈ 2–3): 491 s,
+//! Session 6 (after the quadrature and linking speed-up), seeds 0..80
+//! with a fuzzer on the side: low 82 s, median imbalance 1.19 %, 90th
+//! percentile 3.7 %, 34 of 80 within 1 %, worst 12.3 % (seed 50), VmHWM
+//! 30 MB; medium 276 s, median 0.98 %, 90th percentile 3.3 %, 41 of 80
+//! within 1 %, worst 11.6 % (seed 50), VmHWM 161 MB. The imbalance barely
+//! falls with the tolerance: it is the sampled visibility (16 kernel-
+//! weighted rays per link), whose per-polygon sums Σ F·V miss the traced
+//! closure by −32 % to +9 % on the gallery's initial links.
+//!
+//! Last full run (seeds 0..500, low accuracy, session 5, load ≈ 2–3): 491 s,
 //! 10,409 polygons, 226,024 leaves, 876,628 elements (the local pass now
 //! refines adaptively); no panic, no stage error, one scene stopped at a
 //! budget; peak memory (VmHWM) 100 MB; slowest scene 14.8 s (seed 390).
