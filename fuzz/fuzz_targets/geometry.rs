@@ -16,7 +16,16 @@ use libfuzzer_sys::fuzz_target;
 use penumbra::geom::{ConvexPolygon2, DVec2, Line2};
 use penumbra::local::{EdgeClass, MeshConstraint, MeshOptions, build_mesh};
 
+/// libfuzzer-sys's panic hook aborts on every panic, even one the code
+/// under test catches: `build_mesh` catches spade's refinement panics
+/// ("Failed to locate position. This is a bug in spade.", crash a3225a71)
+/// and keeps the unrefined mesh. The default hook restored, a caught panic
+/// is only printed; an uncaught one still aborts in libfuzzer-sys's
+/// wrapper and is reported.
+static HOOK: std::sync::Once = std::sync::Once::new();
+
 fuzz_target!(|data: &[u8]| {
+    HOOK.call_once(|| drop(std::panic::take_hook()));
     let Some((&count, rest)) = data.split_first() else {
         return;
     };
