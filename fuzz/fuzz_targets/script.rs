@@ -40,7 +40,13 @@ fn context() -> &'static (std::path::PathBuf, ScriptContext) {
     })
 }
 
+/// As in `geometry.rs`: the default panic hook instead of libfuzzer-sys's
+/// aborting one, so the spade panics the mesh builder catches are not
+/// reported; uncaught panics still abort in libfuzzer-sys's wrapper.
+static HOOK: std::sync::Once = std::sync::Once::new();
+
 fuzz_target!(|data: &[u8]| {
+    HOOK.call_once(|| drop(std::panic::take_hook()));
     let Ok(src) = std::str::from_utf8(data) else {
         return;
     };
