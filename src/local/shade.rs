@@ -154,16 +154,22 @@ impl<'a> Shader<'a> {
         shader
     }
 
-    /// F·B_s of a link shaded with its stored average (see
-    /// [`Shader::averaged`]), or `None` when it needs point factors.
-    fn averaged_term(&self, l: &Link) -> Option<Spectrum> {
-        let node = self.global.hierarchy.node(l.source)?;
+    /// The receiver's reflectance (largest channel) and the threshold of
+    /// ρ F (B_max − B_min) above which a secondary source is descended.
+    fn descent_scale(&self, l: &Link) -> (f64, f64) {
         let rho = self
             .global
             .reflectance
             .get(l.receiver.polygon)
             .map_or(1.0, |r| r.max_channel());
-        let threshold = SOURCE_DESCENT * self.global.epsilon;
+        (rho, SOURCE_DESCENT * self.global.epsilon)
+    }
+
+    /// F·B_s of a link shaded with its stored average (see
+    /// [`Shader::averaged`]), or `None` when it needs point factors.
+    fn averaged_term(&self, l: &Link) -> Option<Spectrum> {
+        let node = self.global.hierarchy.node(l.source)?;
+        let (rho, threshold) = self.descent_scale(l);
         (self.smooth(l) && rho * l.f_max * (node.b_max - node.b_min).max_channel() <= threshold)
             .then(|| node.radiosity * l.f)
     }
@@ -326,12 +332,7 @@ impl<'a> Shader<'a> {
         let Some(tree) = self.tree(l.source.polygon) else {
             return Spectrum::ZERO;
         };
-        let rho = self
-            .global
-            .reflectance
-            .get(l.receiver.polygon)
-            .map_or(1.0, |r| r.max_channel());
-        let threshold = SOURCE_DESCENT * self.global.epsilon;
+        let (rho, threshold) = self.descent_scale(l);
         let Some(outlines) = self.outlines.get(l.source.polygon) else {
             return Spectrum::ZERO;
         };
