@@ -1146,15 +1146,16 @@ mod fuzz_like {
     }
 }
 
+#[path = "../../fuzz/shared/geometry_input.rs"]
+mod geometry_input;
+
 /// Every input of the committed `geometry` fuzz corpus (seeds, what
 /// libFuzzer kept, and the crashes it found, e.g. 248e9349: vertices at
-/// 1e294 overflowed the mesh's vertex-pool grid) replays through the same
-/// kernels without a panic, decoded as `fuzz/fuzz_targets/geometry.rs`
-/// decodes it, so a crash stays fixed without nightly or cargo-fuzz.
+/// 1e294 overflowed the mesh's vertex-pool grid) replays through the fuzz
+/// target's own function without a panic, so a crash stays fixed without
+/// nightly or cargo-fuzz.
 #[test]
 fn the_geometry_fuzz_corpus_replays_without_a_panic() {
-    use penumbra::geom::{ConvexPolygon2, DVec2, Line2};
-    use penumbra::local::{EdgeClass, MeshConstraint, MeshOptions, build_mesh};
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz/corpus/geometry");
     let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
         .unwrap()
@@ -1174,52 +1175,7 @@ fn the_geometry_fuzz_corpus_replays_without_a_panic() {
     );
     for file in &files {
         let data = std::fs::read(file).unwrap();
-        let r = std::panic::catch_unwind(|| {
-            let Some((&count, rest)) = data.split_first() else {
-                return;
-            };
-            let nums: Vec<f64> = rest
-                .chunks_exact(8)
-                .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
-                .collect();
-            let count = usize::from(count % 12);
-            if nums.len() < 2 * count + 4 {
-                return;
-            }
-            let (poly, rest) = nums.split_at(2 * count);
-            let poly = ConvexPolygon2::new(
-                poly.chunks_exact(2)
-                    .map(|p| DVec2::new(p[0], p[1]))
-                    .collect(),
-            );
-            let (a, b) = (DVec2::new(rest[0], rest[1]), DVec2::new(rest[2], rest[3]));
-            if let Some(line) = Line2::through(a, b) {
-                let _ = poly.split(&line, 1e-9);
-                let _ = poly.clip(&line, 0.0);
-            }
-            let _ = poly.clip_segment(a, b, 1e-9);
-            let constraints: Vec<MeshConstraint> = rest[4..]
-                .chunks_exact(4)
-                .take(16)
-                .map(|c| MeshConstraint {
-                    a: DVec2::new(c[0], c[1]),
-                    b: DVec2::new(c[2], c[3]),
-                    class: EdgeClass::D1,
-                })
-                .collect();
-            let options = MeshOptions {
-                max_triangles: 256,
-                ..MeshOptions::default()
-            };
-            let square = ConvexPolygon2::new(vec![
-                DVec2::new(-1.0, -1.0),
-                DVec2::new(1.0, -1.0),
-                DVec2::new(1.0, 1.0),
-                DVec2::new(-1.0, 1.0),
-            ]);
-            let _ = build_mesh(&square, &constraints, &[a, b], &options);
-            let _ = build_mesh(&poly, &constraints, &[], &options);
-        });
+        let r = std::panic::catch_unwind(|| geometry_input::exercise(&data));
         assert!(r.is_ok(), "panic on {}", file.display());
     }
 }
