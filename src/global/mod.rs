@@ -36,6 +36,7 @@ mod stats;
 
 pub use link::{Link, LinkEnd, NodeIndex, NodeRef, estimate_link, estimate_visibility};
 pub use node::{Node, Subdivision, Tree};
+pub use query::visibility_in;
 pub use solve::SOURCE_DESCENT;
 pub use stats::GlobalStats;
 

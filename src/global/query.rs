@@ -8,6 +8,15 @@ use super::{GlobalSolution, LeafVisibility};
 use crate::geom::{DVec2, DVec3};
 use crate::scene::{PolygonId, Spectrum};
 
+/// The visibility of the source of link `link` of node `holder` in one
+/// leaf's entries (from [`GlobalSolution::leaf_visibilities`]), if the
+/// global pass computed it for the leaf itself.
+pub fn visibility_in(leaf: &[LeafVisibility], holder: NodeIndex, link: u32) -> Option<f64> {
+    leaf.binary_search_by_key(&(holder, link), |&((_, h, j), _)| (h, j))
+        .ok()
+        .map(|i| leaf[i].1)
+}
+
 impl GlobalSolution {
     /// The visibility leaf `leaf` of polygon `polygon` had of the source of
     /// link `link` of its ancestor `holder` in the last gather, when it was
@@ -19,15 +28,12 @@ impl GlobalSolution {
         holder: NodeIndex,
         link: u32,
     ) -> Option<f64> {
-        let list = self.leaf_visibility.get(polygon)?;
-        let key = (leaf, holder, link);
-        list.binary_search_by_key(&key, |&(k, _)| k)
-            .ok()
-            .map(|i| list[i].1)
+        visibility_in(self.leaf_visibilities(polygon, leaf), holder, link)
     }
 
     /// The own visibilities of leaf `leaf` of polygon `polygon` (see
-    /// [`GlobalSolution::leaf_visibility_of`]), sorted by (holder, link).
+    /// [`GlobalSolution::leaf_visibility_of`]), sorted by (holder, link):
+    /// look one up with [`visibility_in`].
     pub fn leaf_visibilities(&self, polygon: PolygonId, leaf: NodeIndex) -> &[LeafVisibility] {
         let Some(list) = self.leaf_visibility.get(polygon) else {
             return &[];

@@ -4,7 +4,9 @@
 use super::visible::visible_form_factor;
 use crate::formfactor::{VisNode, Visibility, point_polygon, ray_visibility, seed_from};
 use crate::geom::{DVec2, DVec3};
-use crate::global::{GlobalSolution, LeafVisibility, Link, NodeIndex, NodeRef, Tree};
+use crate::global::{
+    GlobalSolution, LeafVisibility, Link, NodeIndex, NodeRef, Tree, visibility_in,
+};
 use crate::scene::{Polygon, PolygonId, Scene, Spectrum};
 use crate::trace::Tracer;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -283,9 +285,7 @@ impl<'a> Shader<'a> {
                     s += self.source_radiosity(l.source) * t.fv;
                 }
             } else {
-                let v = leaf
-                    .binary_search_by_key(&(i, k as u32), |&((_, h, j), _)| (h, j))
-                    .map_or(l.v, |e| leaf[e].1);
+                let v = visibility_in(leaf, i, k as u32).unwrap_or(l.v);
                 s += match averaged.and_then(|a| a.get(k)).copied().flatten() {
                     Some(fb) => fb * v,
                     None => self.stored_visibility_term(l, x, n, v),
@@ -336,44 +336,33 @@ impl<'a> Shader<'a> {
         let Some(outlines) = self.outlines.get(l.source.polygon) else {
             return Spectrum::ZERO;
         };
+        // Part i's point factor (None when x sees none of it) and, when it
+        // is to be descended, its children.
+        let visit = |i: NodeIndex| -> Option<(f64, Option<[NodeIndex; 2]>)> {
+            let (node, outline) = (tree.nodes.get(i as usize)?, outlines.get(i as usize)?);
+            self.counters.form_factors.fetch_add(1, Ordering::Relaxed);
+            let f = point_polygon(x, n, outline, tree.frame.n);
+            let spread = (node.b_max - node.b_min).max_channel();
+            (f > 0.0).then(|| (f, node.children.filter(|_| rho * f * spread > threshold)))
+        };
         // Most sources are not descended: one part, no allocation.
-        let (Some(root), Some(outline)) = (
-            tree.nodes.get(l.source.node as usize),
-            outlines.get(l.source.node as usize),
-        ) else {
+        let Some((f, children)) = visit(l.source.node) else {
             return Spectrum::ZERO;
         };
-        self.counters.form_factors.fetch_add(1, Ordering::Relaxed);
-        let f = point_polygon(x, n, outline, tree.frame.n);
-        if f <= 0.0 {
-            return Spectrum::ZERO;
-        }
-        let spread = (root.b_max - root.b_min).max_channel();
-        let children = match root.children {
-            Some(c) if rho * f * spread > threshold => c,
-            _ => return root.radiosity * (f * v),
+        let Some([a, b]) = children else {
+            return tree.nodes[l.source.node as usize].radiosity * (f * v);
         };
         // (part, its point factor)
         let mut parts: Vec<(NodeIndex, f64)> = Vec::new();
-        let mut stack = vec![children[1], children[0]];
+        let mut stack = vec![b, a];
         while let Some(i) = stack.pop() {
-            let (Some(node), Some(outline)) =
-                (tree.nodes.get(i as usize), outlines.get(i as usize))
-            else {
-                continue;
-            };
-            self.counters.form_factors.fetch_add(1, Ordering::Relaxed);
-            let f = point_polygon(x, n, outline, tree.frame.n);
-            if f <= 0.0 {
-                continue;
-            }
-            let spread = (node.b_max - node.b_min).max_channel();
-            match node.children {
-                Some([a, b]) if rho * f * spread > threshold => {
+            match visit(i) {
+                Some((_, Some([a, b]))) => {
                     stack.push(b);
                     stack.push(a);
                 }
-                _ => parts.push((i, f)),
+                Some((f, None)) => parts.push((i, f)),
+                None => {}
             }
         }
         let radiosity = |i: NodeIndex| tree.nodes[i as usize].radiosity;
