@@ -165,6 +165,10 @@ const FF_REL_TOL: f64 = 2e-4;
 /// within 1e-4 at a quarter of the cost of depth 12.
 const FF_MAX_DEPTH: u32 = 6;
 
+/// How many times larger than the source a receiver must be before
+/// [`node_to_node`] integrates over the source instead.
+const SWAP_RATIO: f64 = 4.0;
+
 /// Estimates F_rs from the receiver `receiver` (world vertices, ccw about
 /// `receiver_normal`) to the source `source` (world vertices, ccw about
 /// `source_normal`), unoccluded. See [`FormFactorEstimate`].
@@ -179,12 +183,29 @@ const FF_MAX_DEPTH: u32 = 6;
 /// edges, corners), where its derivative is logarithmically singular: the
 /// subdivision then grades itself towards that edge, and the interior rule
 /// never evaluates on it (where the point factor drops to 0).
+///
+/// The quadrature runs over the smaller of the two nodes and the other
+/// direction follows by reciprocity: its tolerance is absolute on the
+/// integrated side's factor, and over a large receiver with a small source
+/// that factor is tiny, so the tolerance would be loose against it and the
+/// depth limit would stop the grading long before it reached a small
+/// source's contact line (the gallery's 0.016 m² box faces standing on its
+/// 168 m² floor got F = 0.245 instead of 0.471).
 pub fn node_to_node(
     receiver: &[DVec3],
     receiver_normal: DVec3,
     source: &[DVec3],
     source_normal: DVec3,
 ) -> FormFactorEstimate {
+    let (ar, as_) = (
+        polygon_area(receiver, receiver_normal),
+        polygon_area(source, source_normal),
+    );
+    if as_ * SWAP_RATIO < ar && as_ > 0.0 {
+        let sr = estimate(source, source_normal, receiver, receiver_normal, None);
+        let f_rs = sr.f * as_ / ar;
+        return estimate(receiver, receiver_normal, source, source_normal, Some(f_rs));
+    }
     estimate(receiver, receiver_normal, source, source_normal, None)
 }
 
@@ -693,14 +714,31 @@ impl RaySample {
     }
 }
 
-/// `rays` stratified rays between two nodes, each weighted by the
-/// point-to-point kernel K = cos θ_r cos θ_s / r², ignoring the two nodes'
-/// own polygons.
+/// `rays` stratified rays between two nodes, ignoring the two nodes' own
+/// polygons, each weighted by an estimate of π F(x → source) at its
+/// receiver point x.
 ///
 /// V is then the ratio of unblocked to total weight, an estimator of
-/// ∫∫K·V / ∫∫K: the plain fraction weights far, grazing pairs like near,
-/// facing ones, which on the Cornell box's ceiling biased V low by several
-/// per cent.
+/// ∫∫K·V / ∫∫K with K = cos θ_r cos θ_s / r²: the plain fraction weights
+/// far, grazing pairs like near, facing ones, which on the Cornell box's
+/// ceiling biased V low by several per cent. How the source point is drawn
+/// depends on how near the nodes are:
+/// - far apart (every receiver point at least one source radius from the
+///   source's centroid), area-uniformly with weight K·A_s, which varies
+///   little;
+/// - near, uniformly in the solid angle the source subtends from x
+///   ([`solid_angle_point`]) with weight Ω(x) cos θ_r, which is bounded:
+///   area sampling's 1/r² weights next to a contact let one close ray
+///   outweigh all the others, and the mutually visible close pairs were
+///   then usually missed, biasing V low. The rays start on the smaller
+///   node (below).
+///
+/// Measured on the gallery's initial links (16 rays), per-polygon Σ F·V
+/// against the traced closure over 159 polygons: area sampling with a
+/// fixed stratum pairing, RMS 0.161 and mean −0.047; solid-angle sampling
+/// from the smaller node, 0.066 and +0.006; with the random pairing,
+/// 0.073 and +0.001 (the fixed pairing's bias is gone; what remains is
+/// noise, 0.044 at 256 rays).
 pub fn ray_visibility(
     tracer: &Tracer,
     receiver: VisNode<'_>,
@@ -713,25 +751,77 @@ pub fn ray_visibility(
     let mut rng = SplitMix64::new(seed);
     let side = (n as f64).sqrt().ceil().max(1.0) as u32;
     let strata = side * side;
-    let (receiver_fan, source_fan) = (Fan::new(receiver.outline), Fan::new(source.outline));
+    let near = source.outline.len() >= 3
+        && !separated_by(
+            source.outline,
+            centroid3(source.outline),
+            receiver.outline,
+            1.0,
+        );
+    // The kernel is symmetric, so near pairs may start their rays on
+    // either node: on the smaller, whose points all see the larger under a
+    // similar solid angle (from a floor, a box face standing on it subtends
+    // nearly 2π at its foot and nothing far away; from the face, the floor
+    // subtends about π everywhere).
+    let (mut receiver, mut source) = (receiver, source);
+    let (mut receiver_fan, mut source_fan) = (Fan::new(receiver.outline), Fan::new(source.outline));
+    if near && receiver.outline.len() >= 3 && source_fan.total < receiver_fan.total {
+        std::mem::swap(&mut receiver, &mut source);
+        std::mem::swap(&mut receiver_fan, &mut source_fan);
+    }
+    let source_area = 0.5 * source_fan.total;
     let mut out = RaySample {
         open: 0,
         w_open: 0.0,
         w_all: 0.0,
     };
+    // Receiver stratum k pairs with source stratum pairing[k], a random
+    // permutation: a fixed pairing (it was 7k + 3) samples only a lattice
+    // of the stratum pairs, and between a floor and a lamp with a box in
+    // between that lattice saw V = 0.41 at 64 rays and 0.65 at 256, averaged
+    // over 50 seeds, where the converged value is 0.56.
+    let mut pairing = [0u16; PAIRING_MAX];
+    let shuffled = strata as usize <= PAIRING_MAX;
+    if shuffled {
+        for (i, p) in pairing.iter_mut().enumerate().take(strata as usize) {
+            *p = i as u16;
+        }
+        for i in (1..strata as usize).rev() {
+            // Lemire's multiply-shift range reduction: no division.
+            let j = (((rng.next_u64() >> 32) * (i as u64 + 1)) >> 32) as usize;
+            pairing.swap(i, j);
+        }
+    }
     for k in 0..n {
-        // Receiver stratum k, source stratum a coprime stride away, so pairs
-        // decorrelate without another random permutation.
         let sr = k % strata;
-        let ss = (k.wrapping_mul(7).wrapping_add(3)) % strata;
-        let pr = stratum_point(&receiver_fan, sr, side, &mut rng);
-        let ps = stratum_point(&source_fan, ss, side, &mut rng);
-        let d = ps - pr;
-        let r2 = d.length_squared();
-        let w = if r2 > 0.0 {
-            (d.dot(receiver.normal).max(0.0) * (-d).dot(source.normal).max(0.0)) / (r2 * r2)
+        let ss = if shuffled {
+            u32::from(pairing[sr as usize])
         } else {
-            0.0
+            (rng.next_u64() % u64::from(strata)) as u32
+        };
+        let pr = receiver_fan.sample_uv(stratum_uv(sr, side, &mut rng));
+        let (u, v) = stratum_uv(ss, side, &mut rng);
+        let by_angle = if near {
+            solid_angle_point(pr, source.outline, source.normal, u, v)
+        } else {
+            None
+        };
+        let (ps, w) = match by_angle {
+            Some((ps, omega)) => {
+                let d = (ps - pr).normalize_or_zero();
+                (ps, omega * d.dot(receiver.normal).max(0.0))
+            }
+            None => {
+                let ps = source_fan.sample(u, v);
+                let d = ps - pr;
+                let r2 = d.length_squared();
+                let k = if r2 > 0.0 {
+                    (d.dot(receiver.normal).max(0.0) * (-d).dot(source.normal).max(0.0)) / (r2 * r2)
+                } else {
+                    0.0
+                };
+                (ps, k * source_area)
+            }
         };
         out.w_all += w;
         if !tracer.occluded(pr, ps, &ignore) {
@@ -740,6 +830,94 @@ pub fn ray_visibility(
         }
     }
     out
+}
+
+/// Most strata [`ray_visibility`] pairs by a random permutation; beyond, each
+/// ray draws its source stratum independently.
+const PAIRING_MAX: usize = 256;
+
+/// A point of the convex polygon `points` (front normal `normal`) drawn
+/// uniformly in the solid angle it subtends from `x`, and that solid angle
+/// Ω; (u, v) ∈ [0, 1]² stratify it. The fan triangle is chosen by its share
+/// of Ω along u, then Arvo's spherical-triangle warp ("Stratified sampling
+/// of spherical triangles", SIGGRAPH 1995) maps (u, v) into it. `None` when
+/// `x` is not in front of the polygon, the polygon has more than
+/// `FAN_CACHE` vertices or subtends nothing, or the warp loses precision.
+pub fn solid_angle_point(
+    x: DVec3,
+    points: &[DVec3],
+    normal: DVec3,
+    u: f64,
+    v: f64,
+) -> Option<(DVec3, f64)> {
+    let k = points.len();
+    if !(3..=FAN_CACHE).contains(&k) {
+        return None;
+    }
+    let h = (x - points[0]).dot(normal);
+    if h.is_nan() || h <= 0.0 {
+        return None;
+    }
+    let mut dirs = [DVec3::ZERO; FAN_CACHE];
+    for (d, &p) in dirs.iter_mut().zip(points) {
+        *d = (p - x).normalize_or_zero();
+    }
+    // Van Oosterom and Strackee's formula: no cancellation for small
+    // triangles, unlike the angle excess.
+    let mut omegas = [0.0; FAN_CACHE];
+    let mut total = 0.0;
+    for i in 1..k - 1 {
+        let (a, b, c) = (dirs[0], dirs[i], dirs[i + 1]);
+        let num = a.dot(b.cross(c)).abs();
+        let den = 1.0 + a.dot(b) + b.dot(c) + c.dot(a);
+        omegas[i] = 2.0 * num.atan2(den);
+        total += omegas[i];
+    }
+    if total.is_nan() || total <= 0.0 {
+        return None;
+    }
+    let mut target = u.clamp(0.0, 1.0) * total;
+    let mut t = k - 2;
+    for (i, &o) in omegas.iter().enumerate().take(k - 1).skip(1) {
+        if target <= o || i == k - 2 {
+            t = i;
+            break;
+        }
+        target -= o;
+    }
+    let omega = omegas[t];
+    if omega <= 0.0 {
+        return None;
+    }
+    let area = target.clamp(0.0, omega);
+    let (a, b, c) = (dirs[0], dirs[t], dirs[t + 1]);
+    // The angle α at a between the arcs to b and c, without trigonometry:
+    // (a × b) × (a × c) = (a · (b × c)) a and (a × b)·(a × c) =
+    // b·c − (a·b)(a·c) for a unit a.
+    let norm = a.cross(b).length() * a.cross(c).length();
+    if norm.is_nan() || norm <= 0.0 {
+        return None;
+    }
+    let sin_alpha = a.dot(b.cross(c)).abs() / norm;
+    let cos_alpha = (b.dot(c) - a.dot(b) * a.dot(c)) / norm;
+    // sin and cos of (area − α).
+    let (sin_area, cos_area) = area.sin_cos();
+    let s = sin_area * cos_alpha - cos_area * sin_alpha;
+    let c_ = cos_area * cos_alpha + sin_area * sin_alpha;
+    let uu = c_ - cos_alpha;
+    let vv = s + sin_alpha * a.dot(b);
+    let q =
+        (((vv * c_ - uu * s) * cos_alpha - vv) / ((vv * s + uu * c_) * sin_alpha)).clamp(-1.0, 1.0);
+    let c_hat = a * q + (c - a * c.dot(a)).normalize_or_zero() * (1.0 - q * q).max(0.0).sqrt();
+    let z = 1.0 - v.clamp(0.0, 1.0) * (1.0 - c_hat.dot(b));
+    let dir =
+        b * z + (c_hat - b * c_hat.dot(b)).normalize_or_zero() * (1.0 - z * z).max(0.0).sqrt();
+    let towards = dir.dot(normal);
+    if towards.is_nan() || towards >= 0.0 {
+        return None;
+    }
+    let p = x + dir * (-h / towards);
+    p.is_finite().then_some((p, total))
 }
 
 /// True when polygon `c` provably cannot block a segment from a point of `r`
@@ -774,14 +952,13 @@ fn separated(c: &crate::scene::Polygon, r: VisNode<'_>, s: VisNode<'_>, eps: f64
     false
 }
 
-/// A jittered point in stratum `index` of a `side × side` grid over the unit
-/// square, mapped onto the convex polygon area-uniformly (fan triangles
-/// chosen by cumulative area along u, then the square-root warp).
-fn stratum_point(fan: &Fan<'_>, index: u32, side: u32, rng: &mut SplitMix64) -> DVec3 {
+/// A jittered point of stratum `index` of a `side × side` grid over the
+/// unit square.
+fn stratum_uv(index: u32, side: u32, rng: &mut SplitMix64) -> (f64, f64) {
     let (i, j) = (index % side, index / side);
     let u = (i as f64 + rng.next_f64()) / side as f64;
     let v = (j as f64 + rng.next_f64()) / side as f64;
-    fan.sample(u, v)
+    (u, v)
 }
 
 /// Maps (u, v) ∈ [0, 1]² to a point of the convex polygon `points`,
@@ -831,6 +1008,10 @@ impl<'a> Fan<'a> {
         }
         let o = self.points[0];
         (self.points[i] - o).cross(self.points[i + 1] - o).length()
+    }
+
+    fn sample_uv(&self, (u, v): (f64, f64)) -> DVec3 {
+        self.sample(u, v)
     }
 
     fn sample(&self, u: f64, v: f64) -> DVec3 {
@@ -1110,6 +1291,122 @@ mod tests {
             );
             assert!(e.f_min == 0.0 && e.f <= e.f_max);
         }
+    }
+
+    #[test]
+    fn node_to_node_small_face_on_a_large_floor_is_reciprocal() {
+        // The gallery's case: a 0.04 × 0.41 box face standing inside a
+        // 14 × 12 floor, facing the floor's front part. Both directions must
+        // give the same power; quadrature over the floor used to stop at the
+        // depth limit far from the contact (F = 0.245 instead of 0.471).
+        let floor = [
+            DVec3::new(0.0, 0.0, 0.0),
+            DVec3::new(0.0, 0.0, 12.0),
+            DVec3::new(14.0, 0.0, 12.0),
+            DVec3::new(14.0, 0.0, 0.0),
+        ];
+        let wall = [
+            DVec3::new(7.04, 0.0, 6.0),
+            DVec3::new(7.0, 0.0, 6.0),
+            DVec3::new(7.0, 0.41, 6.0),
+            DVec3::new(7.04, 0.41, 6.0),
+        ];
+        // Reference: the exact point factor on a 200 × 200 midpoint grid of
+        // the wall (its integrand is bounded, so the rule converges).
+        let k = 200;
+        let mut sum = 0.0;
+        for i in 0..k {
+            for j in 0..k {
+                let x = DVec3::new(
+                    7.0 + 0.04 * (i as f64 + 0.5) / k as f64,
+                    0.41 * (j as f64 + 0.5) / k as f64,
+                    6.0,
+                );
+                sum += point_polygon(x, -DVec3::Z, &floor, DVec3::Y);
+            }
+        }
+        let exact = sum / (k * k) as f64;
+        assert!(exact > 0.45 && exact < 0.5, "reference {exact}");
+        let (a_wall, a_floor) = (0.04 * 0.41, 14.0 * 12.0);
+        let up = node_to_node(&wall, -DVec3::Z, &floor, DVec3::Y).f;
+        let down = node_to_node(&floor, DVec3::Y, &wall, -DVec3::Z).f * a_floor / a_wall;
+        for (what, f) in [("wall -> floor", up), ("floor -> wall", down)] {
+            assert!(
+                rel_err(f, exact) < 1e-3,
+                "{what}: {f} vs {exact} ({:.1e})",
+                rel_err(f, exact)
+            );
+        }
+    }
+
+    #[test]
+    fn solid_angle_sampling_integrates_the_point_factor() {
+        // E[Ω cos θ] over directions uniform in the solid angle is
+        // π F(x → polygon): checks the warp's density against Lambert's
+        // exact formula, for a far square, a near one and a pentagon next
+        // to a contact. Every sample must land inside the polygon.
+        let square = |o: DVec3| {
+            [
+                o,
+                o + DVec3::new(1.0, 0.0, 0.0),
+                o + DVec3::new(1.0, 1.0, 0.0),
+                o + DVec3::new(0.0, 1.0, 0.0),
+            ]
+        };
+        let pentagon = [
+            DVec3::new(0.0, 0.0, 0.0),
+            DVec3::new(2.0, 0.0, 0.0),
+            DVec3::new(2.5, 1.0, 0.0),
+            DVec3::new(1.0, 2.0, 0.0),
+            DVec3::new(-0.5, 1.0, 0.0),
+        ];
+        let cases: [(DVec3, DVec3, &[DVec3]); 3] = [
+            (DVec3::new(0.3, 0.2, 5.0), -DVec3::Z, &square(DVec3::ZERO)),
+            (DVec3::new(0.5, 0.5, 0.2), -DVec3::Z, &square(DVec3::ZERO)),
+            (
+                DVec3::new(1.0, -0.3, 0.05),
+                DVec3::new(0.0, 0.6, -0.8),
+                &pentagon,
+            ),
+        ];
+        for (x, n, poly) in cases {
+            let side = 64;
+            let mut sum = 0.0;
+            for i in 0..side {
+                for j in 0..side {
+                    let (u, v) = (
+                        (i as f64 + 0.5) / side as f64,
+                        (j as f64 + 0.5) / side as f64,
+                    );
+                    let (p, omega) = solid_angle_point(x, poly, DVec3::Z, u, v).expect("a sample");
+                    assert!(p.z.abs() < 1e-9 && inside_convex(poly, p), "{p} outside");
+                    sum += omega * (p - x).normalize().dot(n).max(0.0);
+                }
+            }
+            let mean = sum / (side * side) as f64;
+            let exact = PI * point_polygon(x, n, poly, DVec3::Z);
+            assert!(rel_err(mean, exact) < 2e-3, "{x}: {mean} vs {exact}");
+        }
+        // Behind the polygon: nothing to sample.
+        assert!(
+            solid_angle_point(
+                DVec3::new(0.5, 0.5, -1.0),
+                &square(DVec3::ZERO),
+                DVec3::Z,
+                0.5,
+                0.5
+            )
+            .is_none()
+        );
+    }
+
+    /// True when `p` is inside the convex polygon in the plane z = 0 (ccw
+    /// about +z), within 1e-9.
+    fn inside_convex(poly: &[DVec3], p: DVec3) -> bool {
+        (0..poly.len()).all(|i| {
+            let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+            (b - a).cross(p - a).z >= -1e-9
+        })
     }
 
     #[test]

@@ -502,7 +502,14 @@ pub fn global_pass_with_links(
         &mut hierarchy,
         &mut rows,
         &reflectance,
-        0.05 * epsilon,
+        Significance {
+            radiosity: 0.05 * epsilon,
+            emitted: scene
+                .polygons
+                .iter()
+                .map(|p| p.material.emission.max_channel() * p.area)
+                .sum::<f64>(),
+        },
         options.final_visibility_rays,
         control,
     )?;
@@ -582,10 +589,35 @@ pub fn global_pass_with_links(
     })
 }
 
+/// A partial link's share of the emitted power above which its visibility
+/// is resampled whatever the tolerance. At the coarse presets a lamp's
+/// link to a floor left whole is far below the radiosity criterion yet
+/// carries a fifth of the scene's power, and 16 rays leave its V ±10 %:
+/// random rooms missed their energy balance by up to 3 % that way.
+const SIGNIFICANT_POWER: f64 = 2e-3;
+
+/// The share of the emitted power per which a resampled link gets its rays
+/// again (at most [`MAX_RAY_BOOST`] times): the noise of 256 rays, ±3 % on
+/// V, is then ±0.3 % of the emitted power or less per link.
+const POWER_PER_RAY_SET: f64 = 0.01;
+
+/// Most multiples of the final visibility rays one link gets.
+const MAX_RAY_BOOST: f64 = 64.0;
+
+/// Which partial links [`resample_visibility`] re-estimates.
+#[derive(Clone, Copy, Debug)]
+struct Significance {
+    /// Radiosity a link can deliver, ρ B_max F_max.
+    radiosity: f64,
+    /// The scene's emitted power (largest channel), which the power a link
+    /// delivers, A_r F B_max, is measured against.
+    emitted: f64,
+}
+
 /// Re-estimates, with `rays` rays, the visibility of every partially
-/// visible link that can deliver at least `significant` radiosity
-/// (ρ B_max F_max); returns how many. Refinement needs only a coarse V to
-/// classify; the gather needs an accurate one.
+/// visible link that is `significant` by what it can deliver; returns how
+/// many. Refinement needs only a coarse V to classify; the gather needs an
+/// accurate one.
 #[allow(clippy::too_many_arguments)]
 fn resample_visibility(
     scene: &Scene,
@@ -593,7 +625,7 @@ fn resample_visibility(
     hierarchy: &mut Hierarchy,
     rows: &mut [Option<Vec<solve::LeafRow>>],
     reflectance: &[Spectrum],
-    significant: f64,
+    significant: Significance,
     rays: u32,
     control: &Control,
 ) -> Result<usize, GlobalError> {
@@ -626,9 +658,17 @@ fn resample_visibility(
                         continue;
                     }
                     let b = b_max[link.source.polygon][link.source.node as usize];
-                    if (rho * b).max_channel() * link.f_max < significant {
+                    let share = if significant.emitted > 0.0 {
+                        node.area * link.f * b.max_channel() / significant.emitted
+                    } else {
+                        0.0
+                    };
+                    if (rho * b).max_channel() * link.f_max < significant.radiosity
+                        && share < SIGNIFICANT_POWER
+                    {
                         continue;
                     }
+                    let boost = (share / POWER_PER_RAY_SET).clamp(1.0, MAX_RAY_BOOST);
                     let v = estimate_visibility(
                         scene,
                         tracer,
@@ -642,7 +682,7 @@ fn resample_visibility(
                             outline: &outlines[link.source.polygon][link.source.node as usize],
                             normal: normals[link.source.polygon],
                         },
-                        rays,
+                        (f64::from(rays) * boost) as u32,
                     );
                     if v.class == crate::formfactor::Visibility::Partial {
                         link.v = v.v;

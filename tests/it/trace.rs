@@ -301,3 +301,122 @@ fn tracer_is_shareable() {
     fn assert_sync<T: Send + Sync>() {}
     assert_sync::<Tracer>();
 }
+
+/// The visible-weighted form factor from a floor to a lamp with a plate
+/// half in the way, exactly: at each floor point x the plate's shadow on the
+/// lamp's plane is the plate scaled about x, so the lamp's visible part is
+/// the lamp minus an axis-aligned rectangle, and Lambert's formula gives
+/// both. Integrated on a 200 × 200 midpoint grid of the floor.
+fn exact_plate_visibility(
+    floor: [f64; 2],
+    lamp: [f64; 4],
+    plate: [f64; 4],
+    heights: (f64, f64),
+) -> f64 {
+    use penumbra::formfactor::point_polygon;
+    let (h_plate, h_lamp) = heights;
+    let rect = |x0: f64, x1: f64, z0: f64, z1: f64| {
+        // Facing down (−y): counter-clockwise about −y.
+        [
+            v(x0, h_lamp, z0),
+            v(x1, h_lamp, z0),
+            v(x1, h_lamp, z1),
+            v(x0, h_lamp, z1),
+        ]
+    };
+    let k = 200;
+    let (mut fv, mut f) = (0.0, 0.0);
+    for i in 0..k {
+        for j in 0..k {
+            let x = v(
+                floor[0] * (i as f64 + 0.5) / k as f64,
+                0.0,
+                floor[1] * (j as f64 + 0.5) / k as f64,
+            );
+            let whole = point_polygon(
+                x,
+                DVec3::Y,
+                &rect(lamp[0], lamp[1], lamp[2], lamp[3]),
+                -DVec3::Y,
+            );
+            let s = h_lamp / h_plate;
+            let (sx0, sx1) = (x.x + (plate[0] - x.x) * s, x.x + (plate[1] - x.x) * s);
+            let (sz0, sz1) = (x.z + (plate[2] - x.z) * s, x.z + (plate[3] - x.z) * s);
+            let (ox0, ox1) = (sx0.max(lamp[0]), sx1.min(lamp[1]));
+            let (oz0, oz1) = (sz0.max(lamp[2]), sz1.min(lamp[3]));
+            let hidden = if ox0 < ox1 && oz0 < oz1 {
+                point_polygon(x, DVec3::Y, &rect(ox0, ox1, oz0, oz1), -DVec3::Y)
+            } else {
+                0.0
+            };
+            f += whole;
+            fv += whole - hidden;
+        }
+    }
+    fv / f
+}
+
+#[test]
+fn sampled_visibility_is_unbiased_against_an_exact_occluder() {
+    use penumbra::formfactor::{VisNode, ray_visibility};
+    // A 2 × 2 floor, a 0.5 × 0.5 lamp 2 above its middle, a plate at
+    // height 1 that hides part of it from most of the floor.
+    let (floor, lamp, plate) = ([2.0, 2.0], [0.75, 1.25, 0.75, 1.25], [0.9, 1.3, 0.6, 1.1]);
+    let mut s = Scene::new();
+    let f = s
+        .add_quad(
+            v(0.0, 0.0, 0.0),
+            v(0.0, 0.0, floor[1]),
+            v(floor[0], 0.0, 0.0),
+            grey(),
+        )
+        .unwrap();
+    let l = s
+        .add_quad(
+            v(lamp[0], 2.0, lamp[2]),
+            v(lamp[1] - lamp[0], 0.0, 0.0),
+            v(0.0, 0.0, lamp[3] - lamp[2]),
+            grey(),
+        )
+        .unwrap();
+    s.add_quad(
+        v(plate[0], 1.0, plate[2]),
+        v(plate[1] - plate[0], 0.0, 0.0),
+        v(0.0, 0.0, plate[3] - plate[2]),
+        grey(),
+    )
+    .unwrap();
+    let tracer = Tracer::new(&s);
+    let exact = exact_plate_visibility(floor, lamp, plate, (1.0, 2.0));
+    assert!(exact > 0.3 && exact < 0.9, "exact V {exact}");
+    let (pf, pl) = (&s.polygons[f], &s.polygons[l]);
+    for rays in [16u32, 64] {
+        let seeds = 256;
+        let mean: f64 = (0..seeds)
+            .map(|seed| {
+                ray_visibility(
+                    &tracer,
+                    VisNode {
+                        polygon: f,
+                        outline: &pf.vertices,
+                        normal: pf.normal(),
+                    },
+                    VisNode {
+                        polygon: l,
+                        outline: &pl.vertices,
+                        normal: pl.normal(),
+                    },
+                    rays,
+                    seed,
+                )
+                .fraction(rays)
+            })
+            .sum::<f64>()
+            / seeds as f64;
+        // 256 seeds leave about ±0.006 of noise on the mean at 16 rays.
+        assert!(
+            (mean - exact).abs() < 0.02,
+            "{rays} rays: mean V {mean} against exact {exact}"
+        );
+    }
+}
