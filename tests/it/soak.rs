@@ -12,14 +12,25 @@
 //! and `SOAK_DETAIL` (per-polygon arrivals) are probes for the energy
 //! balance.
 //!
-//! Session 6 (after the quadrature and linking speed-up), seeds 0..80
-//! with a fuzzer on the side: low 82 s, median imbalance 1.19 %, 90th
-//! percentile 3.7 %, 34 of 80 within 1 %, worst 12.3 % (seed 50), VmHWM
-//! 30 MB; medium 276 s, median 0.98 %, 90th percentile 3.3 %, 41 of 80
-//! within 1 %, worst 11.6 % (seed 50), VmHWM 161 MB. The imbalance barely
-//! falls with the tolerance: it is the sampled visibility (16 kernel-
-//! weighted rays per link), whose per-polygon sums Σ F·V miss the traced
-//! closure by −32 % to +9 % on the gallery's initial links.
+//! Scenes with coincident overlapping polygons (z-fighting; 28 of seeds
+//! 0..80) are reported apart and not held to 1 %: the solver lights both
+//! copies of the overlap, which `global_pass` warns about, and the traced
+//! balance cannot arbitrate (its rays hit one copy).
+//!
+//! Session 7 (quadrature over the smaller node, solid-angle visibility
+//! sampling, random stratum pairing, power-weighted resampling), seeds
+//! 0..80, idle machine: low 44 s, the 52 scenes without z-fighting median
+//! 0.52 %, 90th percentile 1.30 %, 42 within 1 %, worst 2.0 % (seed 7);
+//! medium 215 s, median 0.61 %, 90th percentile 1.09 %, 45 within 1 %,
+//! worst 2.2 % (seed 30). The 28 with z-fighting: median 1.6 %, worst
+//! 11 %. Every remaining miss is a deficit (the solver delivers less than
+//! the rays), and 64 rays per estimate instead of 16 bring seeds 0..40 to
+//! a worst of 1.15 %: what is left is the sampled visibility, including
+//! pairs whose 16 rays are all blocked and which are dropped as occluded.
+//!
+//! Session 6, seeds 0..80 over all scenes: low median imbalance 1.19 %,
+//! 34 of 80 within 1 %, worst 12.3 %; medium median 0.98 %, 41 of 80
+//! within 1 %, worst 11.6 %.
 //!
 //! Last full run (seeds 0..500, low accuracy, session 5, load ≈ 2–3): 491 s,
 //! 10,409 polygons, 226,024 leaves, 876,628 elements (the local pass now
@@ -261,6 +272,10 @@ struct Outcome {
     energy_error: Option<f64>,
     /// The figures behind it (channel 0).
     energy_detail: String,
+    /// The scene has coincident overlapping polygons (z-fighting): the
+    /// solver lights both copies, the traced balance sees one, and
+    /// `global_pass` warns (`Scene::coincident_overlaps`).
+    coincident: bool,
     seconds: f64,
 }
 
@@ -300,6 +315,7 @@ fn run_scene(seed: u64) -> Result<Outcome, String> {
                 elements: 0,
                 energy_error: None,
                 energy_detail: String::new(),
+                coincident: false,
                 seconds: start.elapsed().as_secs_f64(),
             });
         }
@@ -368,6 +384,7 @@ fn run_scene(seed: u64) -> Result<Outcome, String> {
         leaves: g.stats.leaf_nodes,
         elements: l.stats.elements,
         energy_error: Some(bal.error()),
+        coincident: !scene.coincident_overlaps().is_empty(),
         energy_detail: format!(
             "{kind:?}, {} polygons, {} leaves; per channel {:.1e}/{:.1e}/{:.1e}; red: emitted {:.4}, \
              absorbed {:.4}, back {:.4}, escaped {:.4}; arriving at front faces: solver {:.4}, traced {:.4}",
@@ -424,6 +441,7 @@ fn soak_random_scenes_through_the_whole_pipeline() {
     let mut slowest = (0.0f64, first);
     let (mut budget, mut polygons, mut leaves, mut elements) = (0, 0, 0, 0);
     let mut energy: Vec<f64> = Vec::new();
+    let mut energy_coincident: Vec<f64> = Vec::new();
     let mut other_failures = 0usize;
     // Panics are caught and reported by seed; keep the default hook's
     // message (it names the location) but not a backtrace per scene.
@@ -437,6 +455,7 @@ fn soak_random_scenes_through_the_whole_pipeline() {
                     slowest = (o.seconds, seed);
                 }
                 match o.energy_error {
+                    Some(e) if o.coincident => energy_coincident.push(e),
                     Some(e) => {
                         energy.push(e);
                         if e > worst.0 {
@@ -468,21 +487,35 @@ fn soak_random_scenes_through_the_whole_pipeline() {
         }
     }
     let peak = peak_rss_kb();
-    energy.sort_by(f64::total_cmp);
-    let pct = |q: f64| {
-        energy
-            .get(((energy.len() as f64 - 1.0) * q).round() as usize)
-            .copied()
-            .unwrap_or(0.0)
+    let summary = |energy: &mut Vec<f64>| {
+        energy.sort_by(f64::total_cmp);
+        let pct = |q: f64| {
+            energy
+                .get(((energy.len() as f64 - 1.0) * q).round() as usize)
+                .copied()
+                .unwrap_or(0.0)
+        };
+        format!(
+            "{} solved scenes: median {:.2e}, 90th percentile {:.2e}, within 0.5 % {}, \
+             within 1 % {}, worst {:.2e}",
+            energy.len(),
+            pct(0.5),
+            pct(0.9),
+            energy.iter().filter(|&&e| e <= 0.005).count(),
+            energy.iter().filter(|&&e| e <= 0.01).count(),
+            pct(1.0),
+        )
     };
     eprintln!(
-        "soak: energy balance over {} solved scenes: median {:.2e}, 90th percentile {:.2e}, \
-         within 0.5 % {}, within 1 % {}; {other_failures} panics or stage errors",
-        energy.len(),
-        pct(0.5),
-        pct(0.9),
-        energy.iter().filter(|&&e| e <= 0.005).count(),
-        energy.iter().filter(|&&e| e <= 0.01).count(),
+        "soak: energy balance over {}; {other_failures} panics or stage errors",
+        summary(&mut energy)
+    );
+    // Not held to 1 %: the light on a z-fighting overlap is counted on both
+    // copies, which the tool warns about (and which the traced balance
+    // cannot arbitrate: its rays hit one copy).
+    eprintln!(
+        "soak: scenes with coincident overlapping polygons (warned, not held to 1 %): {}",
+        summary(&mut energy_coincident)
     );
     eprintln!(
         "soak: {count} scenes (seeds {first}..{}) in {:.1} s; {polygons} polygons, {leaves} leaves, \

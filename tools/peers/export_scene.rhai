@@ -2,18 +2,25 @@
 // cameras as JSON for tools/peers/mitsuba_compare.py, solves it with
 // penumbra timing each stage, and renders two views to linear EXR (B/π).
 //
-//   penumbra run tools/peers/export_scene.rhai SCENE SIZE SAMPLES --out out/peers/SCENE
+//   penumbra --out out/peers/SCENE run tools/peers/export_scene.rhai SCENE SIZE SAMPLES [ACCURACY [MESH]]
 //
 // SCENE: "simple" (one emitter over a floor), "cornell", "gallery".
 // SIZE: image width = height in pixels (256). SAMPLES: penumbra samples/pixel (4).
 // ACCURACY: the global pass accuracy, "low"/"medium"/"high" (default "medium"),
 // or a number: the global pass tolerance (with medium's min_area), e.g. 0.03.
+// MESH: "default" (the local pass's quality mesh, refined adaptively) or
+// "paper" (the paper's plain discontinuity mesh: min_angle 0, no adaptive
+// refinement, as in the benchmark).
 import "scenes" as scenes;
 
 let which = if ARGS.len() > 0 { ARGS[0] } else { "cornell" };
 let size = if ARGS.len() > 1 { parse_int(ARGS[1]) } else { 256 };
 let spp = if ARGS.len() > 2 { parse_int(ARGS[2]) } else { 4 };
 let accuracy = if ARGS.len() > 3 { ARGS[3] } else { "medium" };
+let mesh = if ARGS.len() > 4 { ARGS[4] } else { "default" };
+if mesh != "default" && mesh != "paper" {
+    throw `unknown mesh ${mesh}; expected "default" or "paper"`;
+}
 
 let t0 = timestamp();
 let s = ();
@@ -65,7 +72,11 @@ let gopts = if ["low", "medium", "high"].contains(accuracy) {
 let g = global_pass(s, gopts);
 let t_global = t.elapsed;
 t = timestamp();
-let m = local_pass(g, #{ method: "D" });
+let m = if mesh == "paper" {
+    local_pass(g, #{ method: "D", min_angle: 0, adaptive: false })
+} else {
+    local_pass(g, #{ method: "D" })
+};
 let t_local = t.elapsed;
 
 t = timestamp();
