@@ -204,7 +204,16 @@ pub fn node_to_node(
     if as_ * SWAP_RATIO < ar && as_ > 0.0 {
         let sr = estimate(source, source_normal, receiver, receiver_normal, None);
         let f_rs = sr.f * as_ / ar;
-        return estimate(receiver, receiver_normal, source, source_normal, Some(f_rs));
+        return estimate(
+            receiver,
+            receiver_normal,
+            source,
+            source_normal,
+            Some(Known {
+                average: f_rs,
+                interior_bounds: true,
+            }),
+        );
     }
     estimate(receiver, receiver_normal, source, source_normal, None)
 }
@@ -224,7 +233,16 @@ pub fn node_to_node_pair(
         polygon_area(source, source_normal),
     );
     let f_sr = if as_ > 0.0 { rs.f * ar / as_ } else { 0.0 };
-    let sr = estimate(source, source_normal, receiver, receiver_normal, Some(f_sr));
+    let sr = estimate(
+        source,
+        source_normal,
+        receiver,
+        receiver_normal,
+        Some(Known {
+            average: f_sr,
+            interior_bounds: false,
+        }),
+    );
     (rs, sr)
 }
 
@@ -234,13 +252,27 @@ fn polygon_area(points: &[DVec3], normal: DVec3) -> f64 {
         .sum()
 }
 
-/// [`node_to_node`], or only its sampled bounds around a `known_average`.
+/// An average found by reciprocity, for which [`estimate`] only samples
+/// the bounds.
+#[derive(Clone, Copy, Debug)]
+struct Known {
+    average: f64,
+    /// Sample the coarse rule's interior points as well as the boundary:
+    /// the refinement oracle and the local pass read the bounds of links
+    /// made by [`node_to_node`], and over a large receiver the boundary
+    /// samples alone miss the extremes (the Cornell box at medium: 12.3 %
+    /// from the path tracer instead of 10.9 %). Initial linking's reverse
+    /// direction keeps the cheaper bounds it always had.
+    interior_bounds: bool,
+}
+
+/// [`node_to_node`], or only its sampled bounds around a known average.
 fn estimate(
     receiver: &[DVec3],
     receiver_normal: DVec3,
     source: &[DVec3],
     source_normal: DVec3,
-    known_average: Option<f64>,
+    known: Option<Known>,
 ) -> FormFactorEstimate {
     let k = receiver.len();
     if k < 3 || source.len() < 3 {
@@ -264,7 +296,17 @@ fn estimate(
             hi = hi.max(v);
         }
     }
-    if let Some(f) = known_average {
+    if let Some(Known {
+        average: f,
+        interior_bounds,
+    }) = known
+    {
+        if interior_bounds {
+            for i in 0..k {
+                let t = [c, receiver[i], receiver[(i + 1) % k]];
+                tri_rule(&t, &ff, &mut lo, &mut hi);
+            }
+        }
         return FormFactorEstimate {
             f,
             f_center: fc,
