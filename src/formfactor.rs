@@ -738,9 +738,10 @@ pub fn node_visibility(
 pub struct RaySample {
     /// Unblocked rays.
     pub open: u32,
-    /// Kernel weight of the unblocked rays.
+    /// Weight of the unblocked rays (each an estimate of π F(x → source) at
+    /// its receiver point x, see [`ray_visibility`]).
     pub w_open: f64,
-    /// Kernel weight of all rays.
+    /// Weight of all rays.
     pub w_all: f64,
 }
 
