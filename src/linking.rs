@@ -3,14 +3,19 @@
 //! partially visible by shaft culling and rays. Fully occluded pairs are
 //! dropped, except those involving a primary source, which are kept apart
 //! ([`InitialLinks::occluded_primary`]) because the local pass recomputes
-//! visibility to primary sources exactly. Optional culling (paper §7): links
+//! visibility to primary sources exactly; a primary pair that could carry
+//! at least 0.2 % of the emitted power is first tested again with many
+//! more rays, since rays that all miss a narrow gap would leave what it
+//! lets through out of the global pass. Optional culling (paper §7): links
 //! that involve no primary source and whose form factor is below a threshold
 //! are dropped.
 
 use crate::control::Control;
 use crate::formfactor::{Visibility, node_to_node_pair};
 use crate::geom::DVec3;
-use crate::global::{GlobalError, Link, LinkEnd, NodeRef, estimate_visibility};
+use crate::global::{
+    GlobalError, Link, LinkEnd, NodeRef, SIGNIFICANT_POWER, estimate_visibility, ray_boost,
+};
 use crate::scene::{PolygonId, Scene};
 use crate::trace::Tracer;
 use rayon::prelude::*;
@@ -83,6 +88,10 @@ impl InitialLinks {
     }
 }
 
+/// Rays of the second test of a primary pair found occluded (before the
+/// power boost, as the global pass's final visibility rays).
+const RETEST_RAYS: u32 = 256;
+
 /// Per unordered pair: the two directed links, or why they were dropped.
 enum PairLinks {
     Active(Link),
@@ -122,6 +131,7 @@ pub fn initial_links(
         is_primary[p] = true;
     }
     let eps = 1e-9 * scene.size();
+    let emitted = scene.emitted_power().max(f64::MIN_POSITIVE);
     let done = std::sync::atomic::AtomicU64::new(0);
     control.progress("initial linking", 0, Some(n as u64));
     // Each unordered pair (r, s), r < s, is handled by r's task: visibility
@@ -178,6 +188,19 @@ pub fn initial_links(
                     continue;
                 }
                 let (f_rs, f_sr) = factors.unwrap_or_else(pair);
+                // A primary pair whose rays were all blocked may still see
+                // through a gap; kept apart it would carry nothing in the
+                // global pass, so one that could carry a significant share
+                // of the power is tested again with many more rays.
+                let share = (pr.area * f_rs.f * ps.material.emission.max_channel())
+                    .max(ps.area * f_sr.f * pr.material.emission.max_channel())
+                    / emitted;
+                let v = if v.class == Visibility::Occluded && share >= SIGNIFICANT_POWER {
+                    let rays = f64::from(RETEST_RAYS) * ray_boost(share);
+                    estimate_visibility(scene, tracer, ends.0, ends.1, rays as u32)
+                } else {
+                    v
+                };
                 if f_rs.f_max <= 0.0 && f_sr.f_max <= 0.0 {
                     continue;
                 }

@@ -504,13 +504,10 @@ pub fn global_pass_with_links(
         &reflectance,
         Significance {
             radiosity: 0.05 * epsilon,
-            emitted: scene
-                .polygons
-                .iter()
-                .map(|p| p.material.emission.max_channel() * p.area)
-                .sum::<f64>(),
+            emitted: scene.emitted_power(),
         },
         options.final_visibility_rays,
+        min_area,
         control,
     )?;
     stats.seconds_refine += t2.elapsed().as_secs_f64();
@@ -594,7 +591,7 @@ pub fn global_pass_with_links(
 /// link to a floor left whole is far below the radiosity criterion yet
 /// carries a fifth of the scene's power, and 16 rays leave its V ±10 %:
 /// random rooms missed their energy balance by up to 3 % that way.
-const SIGNIFICANT_POWER: f64 = 2e-3;
+pub(crate) const SIGNIFICANT_POWER: f64 = 2e-3;
 
 /// The share of the emitted power per which a resampled link gets its rays
 /// again (at most [`MAX_RAY_BOOST`] times): the noise of 256 rays, ±3 % on
@@ -603,6 +600,13 @@ const POWER_PER_RAY_SET: f64 = 0.01;
 
 /// Most multiples of the final visibility rays one link gets.
 const MAX_RAY_BOOST: f64 = 64.0;
+
+/// How many times the final visibility rays a link carrying `share` of the
+/// emitted power gets: 1 from [`SIGNIFICANT_POWER`], then one more set
+/// per [`POWER_PER_RAY_SET`], at most [`MAX_RAY_BOOST`].
+pub(crate) fn ray_boost(share: f64) -> f64 {
+    (share / POWER_PER_RAY_SET).clamp(1.0, MAX_RAY_BOOST)
+}
 
 /// Which partial links [`resample_visibility`] re-estimates.
 #[derive(Clone, Copy, Debug)]
@@ -614,10 +618,17 @@ struct Significance {
     emitted: f64,
 }
 
-/// Re-estimates, with `rays` rays, the visibility of every partially
-/// visible link that is `significant` by what it can deliver; returns how
-/// many. Refinement needs only a coarse V to classify; the gather needs an
-/// accurate one.
+/// Re-estimates, with `rays` rays, the visibility of every link not proven
+/// fully visible that is `significant` by what it could deliver; returns
+/// how many. Refinement needs only a coarse V to classify; the gather needs
+/// an accurate one.
+///
+/// Links whose first rays were all blocked are among them: left at V = 0
+/// while the partial ones were re-estimated, they biased the gather low
+/// (a link of true V is kept at 0 with probability (1 − V)¹⁶, 18 % at
+/// V = 0.1). Random rooms lost up to 2 % of their power that way; a floor
+/// lit through a narrow slit, all of it. One found visible after all
+/// becomes partial, and its origins join the cached rows.
 #[allow(clippy::too_many_arguments)]
 fn resample_visibility(
     scene: &Scene,
@@ -627,22 +638,15 @@ fn resample_visibility(
     reflectance: &[Spectrum],
     significant: Significance,
     rays: u32,
+    min_area: f64,
     control: &Control,
 ) -> Result<usize, GlobalError> {
     if rays == 0 {
         return Ok(0);
     }
-    let outlines: Vec<Vec<Vec<crate::geom::DVec3>>> = hierarchy
-        .trees
-        .par_iter()
-        .map(Tree::world_outlines)
-        .collect();
-    let b_max: Vec<Vec<Spectrum>> = hierarchy
-        .trees
-        .iter()
-        .map(|t| t.nodes.iter().map(|n| n.b_max).collect())
-        .collect();
-    let normals: Vec<crate::geom::DVec3> = hierarchy.trees.iter().map(|t| t.frame.n).collect();
+    // Outlines, radiosity bounds and normals as the rows' sources see them.
+    let snapshot = refine::Snapshot::take(&hierarchy.trees, min_area);
+    let snapshot = &snapshot;
     let counts = hierarchy
         .trees
         .par_iter_mut()
@@ -652,12 +656,13 @@ fn resample_visibility(
             control.check()?;
             let rho = reflectance[p];
             let mut count = 0;
+            let mut reopened = Vec::new();
             for (i, node) in tree.nodes.iter_mut().enumerate() {
-                for link in &mut node.links {
-                    if link.visibility != crate::formfactor::Visibility::Partial {
+                for (k, link) in node.links.iter_mut().enumerate() {
+                    if link.visibility == crate::formfactor::Visibility::Full {
                         continue;
                     }
-                    let b = b_max[link.source.polygon][link.source.node as usize];
+                    let b = snapshot.view(link.source).b_max;
                     let share = if significant.emitted > 0.0 {
                         node.area * link.f * b.max_channel() / significant.emitted
                     } else {
@@ -668,23 +673,31 @@ fn resample_visibility(
                     {
                         continue;
                     }
-                    let boost = (share / POWER_PER_RAY_SET).clamp(1.0, MAX_RAY_BOOST);
+                    let boost = ray_boost(share);
                     let v = estimate_visibility(
                         scene,
                         tracer,
                         LinkEnd {
                             node: link.receiver,
-                            outline: &outlines[p][i],
-                            normal: normals[p],
+                            outline: &snapshot.trees[p][i].outline,
+                            normal: snapshot.normals[p],
                         },
                         LinkEnd {
                             node: link.source,
-                            outline: &outlines[link.source.polygon][link.source.node as usize],
-                            normal: normals[link.source.polygon],
+                            outline: &snapshot.view(link.source).outline,
+                            normal: snapshot.normals[link.source.polygon],
                         },
                         (f64::from(rays) * boost) as u32,
                     );
-                    if v.class == crate::formfactor::Visibility::Partial {
+                    if link.visibility == crate::formfactor::Visibility::Occluded {
+                        if v.class != crate::formfactor::Visibility::Occluded {
+                            link.visibility = crate::formfactor::Visibility::Partial;
+                            link.v = v.v;
+                            link.v_min = 0.0;
+                            link.v_max = 1.0;
+                            reopened.push((i as NodeIndex, k as u32));
+                        }
+                    } else if v.class == crate::formfactor::Visibility::Partial {
                         link.v = v.v;
                     } else {
                         // All rays blocked: the first estimate saw a gap, so
@@ -697,6 +710,9 @@ fn resample_visibility(
             if count > 0
                 && let Some(rows) = rows
             {
+                if !reopened.is_empty() {
+                    solve::add_origins(tree, rows, &reopened, snapshot);
+                }
                 solve::refresh_visibility(tree, rows);
             }
             Ok(count)

@@ -127,6 +127,18 @@ impl Tree {
             .collect()
     }
 
+    /// Whether `node` is `ancestor` or lies below it.
+    pub fn is_under(&self, node: NodeIndex, ancestor: NodeIndex) -> bool {
+        let mut n = Some(node);
+        while let Some(i) = n {
+            if i == ancestor {
+                return true;
+            }
+            n = self.nodes[i as usize].parent;
+        }
+        false
+    }
+
     /// Whether `Subdivide` may split this leaf (area at least `min_area`).
     pub fn can_split(&self, node: NodeIndex, min_area: f64) -> bool {
         let n = &self.nodes[node as usize];

@@ -23,7 +23,7 @@
 //! the box's shadow on the floor. Within the tolerance the refinement
 //! accepts, these correlations were a systematic deficit (a lamp receiving
 //! 40 % less than traced rays say; 1.8 % of the power missing in a median
-//! random room). So a row term whose source still varies, ρ·c·(B_max −
+//! random room). So a row term whose source still varies, c·(B_max −
 //! B_min) > [`SOURCE_DESCENT`]·ε, is split over the source's children in
 //! proportion to their point form factors averaged over the leaf (times
 //! their ray visibility when the link is partial), recursively. The term's
@@ -32,6 +32,13 @@
 //! held by an ancestor is, above the same threshold, gathered through the
 //! leaf's own ray visibility rather than the ancestor's average. The local
 //! pass descends in the same way ([`crate::local`], method B).
+//!
+//! The threshold gauges the irradiance c·B a term brings, not the
+//! radiosity ρ·c·B it makes: a dark receiver shows little of an error in
+//! its irradiance, but absorbs (1 − ρ) of it, and the energy balance is
+//! made of those absorptions. Gauged by ρ, a wall of ρ = 0.16 kept its
+//! whole-source averages and gathered 4 % less than traced rays (soak seed
+//! 30, 1.2 % of the scene's power).
 //!
 //! The coefficients are built once per solve ([`leaf_rows`]); a sweep is then
 //! a sparse product (Jacobi: every leaf reads the previous sweep's source
@@ -49,7 +56,7 @@ use crate::geom::DVec3;
 use crate::scene::{PolygonId, Spectrum};
 use crate::trace::Tracer;
 
-/// A row term is split over its source's children when ρ·c·(B_max − B_min)
+/// A row term is split over its source's children when c·(B_max − B_min)
 /// exceeds this fraction of ε (see the module doc). At 0.05 the open box's
 /// floor tiles still gathered 2–10 % too little from the walls; at 0.01,
 /// 1–5 %, for 0.1 s more on the gallery.
@@ -170,11 +177,50 @@ pub(crate) fn leaf_rows(
                 }
             }
             // Also fills the terms.
-            fill_parts(tree, rho, &mut row, &outline, snapshot, descent);
+            fill_parts(tree, &mut row, &outline, snapshot, descent);
         }
         rows.push(row);
     }
     rows
+}
+
+/// Adds to `rows` the origins of links that could carry nothing when the
+/// rows were built and now can (`links`: node holding the link, its
+/// index): the links resampling found visible after all. Only their
+/// factors are computed; parts and terms wait for [`redescend`].
+pub(crate) fn add_origins(
+    tree: &Tree,
+    rows: &mut [LeafRow],
+    links: &[(NodeIndex, u32)],
+    snapshot: &Snapshot,
+) {
+    let normal = tree.frame.n;
+    for row in rows {
+        let outline = tree.world_outline(row.leaf);
+        let centre = centroid3(&outline);
+        for &(a, k) in links {
+            if !tree.is_under(row.leaf, a) {
+                continue;
+            }
+            let link = &tree.nodes[a as usize].links[k as usize];
+            let f = if a == row.leaf {
+                link.f
+            } else {
+                let src = snapshot.view(link.source);
+                let sn = snapshot.normals[link.source.polygon];
+                mean_factor(&outline, centre, normal, &src.outline, sn)
+            };
+            if f > 0.0 {
+                row.origins.push(Origin {
+                    node: a,
+                    link: k,
+                    f,
+                    v: None,
+                    parts: (0, 0),
+                });
+            }
+        }
+    }
 }
 
 /// The leaf visibilities of `rows` (see [`leaf_visibility`]) as sorted
@@ -207,14 +253,13 @@ pub(crate) fn redescend(
     }
     for row in rows {
         let outline = tree.world_outline(row.leaf);
-        fill_parts(tree, rho, row, &outline, snapshot, descent);
+        fill_parts(tree, row, &outline, snapshot, descent);
     }
 }
 
 /// Fills the parts and own visibilities of `row`'s origins, then its terms.
 fn fill_parts(
     tree: &Tree,
-    rho: Spectrum,
     row: &mut LeafRow,
     outline: &[DVec3],
     snapshot: &Snapshot,
@@ -229,7 +274,6 @@ fn fill_parts(
         outline,
         centre: centroid3(outline),
         normal: tree.frame.n,
-        rho: rho.max_channel(),
     };
     row.parts.clear();
     for o in &mut row.origins {
@@ -270,8 +314,6 @@ struct ReceiverLeaf<'a> {
     outline: &'a [DVec3],
     centre: DVec3,
     normal: DVec3,
-    /// Largest reflectance channel.
-    rho: f64,
 }
 
 impl ReceiverLeaf<'_> {
@@ -363,7 +405,7 @@ fn leaf_visibility(
         return None;
     }
     let view = snapshot.view(link.source);
-    if leaf.rho * f * view.b_max.max_channel() <= descent.threshold {
+    if f * view.b_max.max_channel() <= descent.threshold {
         return None;
     }
     let seed = seed_from(&[
@@ -395,14 +437,24 @@ fn descend(
     parts: &mut Vec<(NodeRef, f64)>,
 ) {
     let sn = snapshot.normals[link.source.polygon];
-    let mut stack = vec![(link.source, 1.0f64)];
-    while let Some((s, share)) = stack.pop() {
+    // Each node below the link's source carries, besides its share, its own
+    // estimate w of the leaf's F·V to it; the final shares are the parts'
+    // w normalised once. Normalising level by level multiplied the noise of
+    // every level's few rays down the tree: a lamp's hot spot on a wall,
+    // many levels down, got 8 % too little of a dark receiver's gather
+    // (soak seed 30, against 2 M traced rays).
+    let first = parts.len();
+    let mut direct = true;
+    let mut weights_of_parts: Vec<f64> = Vec::new();
+    let mut stack = vec![(link.source, 1.0f64, f64::NAN)];
+    while let Some((s, share, own)) = stack.pop() {
         let view = snapshot.view(s);
         let spread = (view.b_max - view.b_min).max_channel();
         let children = match view.children {
-            Some(ch) if leaf.rho * c * share * spread > descent.threshold => ch,
+            Some(ch) if c * share * spread > descent.threshold => ch,
             _ => {
                 parts.push((s, share));
+                weights_of_parts.push(own);
                 continue;
             }
         };
@@ -439,12 +491,20 @@ fn descend(
             // Nothing of either child is seen from the leaf (or no ray got
             // through): keep the node's average.
             parts.push((s, share));
+            weights_of_parts.push(own);
             continue;
         }
         for &(cref, w) in weights.iter().rev() {
             if w > 0.0 {
-                stack.push((cref, share * w / total));
+                stack.push((cref, share * w / total, w));
             }
+        }
+    }
+    let total: f64 = weights_of_parts.iter().sum();
+    direct &= parts.len() - first > 1 && total > 0.0 && total.is_finite();
+    if direct {
+        for (p, w) in parts[first..].iter_mut().zip(&weights_of_parts) {
+            p.1 = w / total;
         }
     }
 }

@@ -265,6 +265,16 @@ impl Scene {
         if m > 0.0 { m } else { 1.0 }
     }
 
+    /// The emitted power Σ E·A of the largest channel per polygon (0 when
+    /// nothing emits): what the shares of power a link carries are
+    /// measured against.
+    pub fn emitted_power(&self) -> f64 {
+        self.polygons
+            .iter()
+            .map(|p| p.material.emission.max_channel() * p.area)
+            .sum()
+    }
+
     /// Pairs (i < j) of polygons in one plane, facing the same way, whose
     /// interiors overlap by more than 1e-6 of the smaller one's area
     /// (z-fighting). Each receives the light that falls on the overlap, so

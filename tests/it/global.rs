@@ -415,3 +415,79 @@ fn cancelled_control_stops_the_pass() {
     let e = global_pass(&s, &tracer, None, &GlobalOptions::default(), &c).unwrap_err();
     assert!(matches!(e, GlobalError::Cancelled(_)));
 }
+
+/// The exact direct power through a slit: a unit lamp (exitance `e`) at
+/// height 1 over a unit floor, black plates at height 1/2 leaving open the
+/// strip |x − 1/2| < w/2. A segment from floor x to lamp y crosses the
+/// plates at the midpoint, so with u = (x₁ + x₂)/2, d = x₁ − x₂ and
+/// t = y₁ − y₂ (the y extent folds to the weight 1 − |t|):
+/// Φ = e/π ∫_slit du ∫_{|d| ≤ 2 min(u, 1−u)} dd ∫_{−1}^{1} (1 − |t|) /
+/// (d² + t² + 1)² dt, by the midpoint rule on a fine grid.
+fn slit_power(e: f64, w: f64) -> f64 {
+    let (nu, nd, nt) = (40, 400, 400);
+    let mut total = 0.0;
+    for i in 0..nu {
+        let u = 0.5 - w / 2.0 + (i as f64 + 0.5) * w / nu as f64;
+        let half = 2.0 * u.min(1.0 - u);
+        let mut inner = 0.0;
+        for j in 0..nd {
+            let d = -half + (j as f64 + 0.5) * 2.0 * half / nd as f64;
+            let mut s = 0.0;
+            for k in 0..nt {
+                let t = -1.0 + (k as f64 + 0.5) * 2.0 / nt as f64;
+                s += (1.0 - t.abs()) / (d * d + t * t + 1.0).powi(2);
+            }
+            inner += s * 2.0 / nt as f64;
+        }
+        total += inner * 2.0 * half / nd as f64;
+    }
+    e / PI * total * w / nu as f64
+}
+
+#[test]
+fn light_through_a_narrow_slit_reaches_the_floor() {
+    // At a visible fraction of about 2 %, 16 rays all miss the slit two
+    // times in three. Both the lamp–floor pair at linking and the links of
+    // the floor's leaves after refinement read as occluded here: without
+    // the second test of either, the floor got no light at all (measured).
+    // With both, 0.00310 against the exact 0.00330 (−6 %).
+    let w = 0.01;
+    let mut s = Scene::new();
+    let floor = s
+        .add_quad(DVec3::ZERO, DVec3::X, DVec3::Y, grey(0.5))
+        .unwrap();
+    s.add_quad(DVec3::new(0.0, 0.0, 1.0), DVec3::Y, DVec3::X, light(1.0))
+        .unwrap();
+    for (x0, x1) in [(-1.0, 0.5 - w / 2.0), (0.5 + w / 2.0, 2.0)] {
+        for (o, a, b) in [
+            (
+                DVec3::new(x0, -1.0, 0.5),
+                DVec3::new(x1 - x0, 0.0, 0.0),
+                DVec3::new(0.0, 3.0, 0.0),
+            ),
+            (
+                DVec3::new(x0, -1.0, 0.5),
+                DVec3::new(0.0, 3.0, 0.0),
+                DVec3::new(x1 - x0, 0.0, 0.0),
+            ),
+        ] {
+            s.add_quad(o, a, b, grey(0.0)).unwrap();
+        }
+    }
+    let exact = slit_power(1.0, w);
+    for accuracy in [Accuracy::Low, Accuracy::Medium] {
+        let g = run(&s, None, &GlobalOptions::with_accuracy(accuracy));
+        let tree = g.tree(floor).unwrap();
+        let arrived: f64 = tree
+            .leaves()
+            .map(|l| {
+                let n = &tree.nodes[l as usize];
+                n.radiosity[0] / 0.5 * n.area
+            })
+            .sum();
+        assert!(
+            rel(arrived, exact) < 0.15,
+            "{accuracy:?}: floor receives {arrived:.5}, exact {exact:.5}"
+        );
+    }
+}
