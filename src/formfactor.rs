@@ -218,20 +218,36 @@ pub fn node_to_node(
     estimate(receiver, receiver_normal, source, source_normal, None)
 }
 
-/// Both directions of a pair at once: F_rs by [`node_to_node`], F_sr by
-/// reciprocity (A_r F_rs = A_s F_sr, exact for the averages) with its own
-/// sampled bounds. Halves the quadrature of initial linking.
+/// Both directions of a pair at once: the average is integrated once (over
+/// the smaller node when [`node_to_node`] would), the other direction
+/// follows by reciprocity (A_r F_rs = A_s F_sr, exact for the averages)
+/// with its own sampled bounds. Halves the quadrature of initial linking.
 pub fn node_to_node_pair(
     receiver: &[DVec3],
     receiver_normal: DVec3,
     source: &[DVec3],
     source_normal: DVec3,
 ) -> (FormFactorEstimate, FormFactorEstimate) {
-    let rs = node_to_node(receiver, receiver_normal, source, source_normal);
     let (ar, as_) = (
         polygon_area(receiver, receiver_normal),
         polygon_area(source, source_normal),
     );
+    if as_ * SWAP_RATIO < ar && as_ > 0.0 {
+        // The integration over the source is its own full estimate.
+        let sr = estimate(source, source_normal, receiver, receiver_normal, None);
+        let rs = estimate(
+            receiver,
+            receiver_normal,
+            source,
+            source_normal,
+            Some(Known {
+                average: sr.f * as_ / ar,
+                interior_bounds: true,
+            }),
+        );
+        return (rs, sr);
+    }
+    let rs = estimate(receiver, receiver_normal, source, source_normal, None);
     let f_sr = if as_ > 0.0 { rs.f * ar / as_ } else { 0.0 };
     let sr = estimate(
         source,
