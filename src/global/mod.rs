@@ -369,6 +369,10 @@ pub struct GlobalSolution {
 pub type LeafVisibility = ((NodeIndex, NodeIndex, u32), f64);
 
 /// Runs initial linking, then [`global_pass_with_links`].
+///
+/// The scene is solved as given: coincident overlapping polygons light
+/// both copies unless [`Scene::stack_coincident`] has put one on the other
+/// (the OBJ importer and the script layer do).
 pub fn global_pass(
     scene: &Scene,
     tracer: &Tracer,

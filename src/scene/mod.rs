@@ -220,7 +220,23 @@ pub struct Scene {
     pub polygons: Vec<Polygon>,
     /// Warnings raised while building (splits, defaults).
     pub diagnostics: Vec<Diagnostic>,
+    /// Coincident pairs `(below, above)` that [`Scene::stack_coincident`]
+    /// has put one on the other, in the order found.
+    pub stacked: Vec<(PolygonId, PolygonId)>,
+    /// Set by [`Scene::mark_edited`]: the scene may hold new coincident
+    /// pairs to stack before it is solved.
+    stack_pending: bool,
 }
+
+/// How far (times the scene size) [`Scene::stack_coincident`] lifts a
+/// polygon off the one it covers: a thousand times the tracer's ray
+/// epsilon, so every shadow ray from beneath meets it, and far below what
+/// a picture or a measurement can show (10 µm in a 10 m room).
+pub const STACK_LIFT: f64 = 1e-6;
+
+/// Most rounds of [`Scene::stack_coincident`] (a stack of this many
+/// coincident polygons; deeper ones keep z-fighting).
+const MAX_STACK_ROUNDS: usize = 16;
 
 impl Scene {
     /// An empty scene.
@@ -279,7 +295,9 @@ impl Scene {
     /// interiors overlap by more than 1e-6 of the smaller one's area
     /// (z-fighting). Each receives the light that falls on the overlap, so
     /// the solution counts it twice there (a soak scene with such a quad on
-    /// its floor was 27 % off in energy); the OBJ importer warns about them.
+    /// its floor was 27 % off in energy) until [`Scene::stack_coincident`]
+    /// puts one on the other, as the script layer does before it solves;
+    /// the OBJ importer notes them.
     ///
     /// Planes are bucketed by quantised normal (1e-6) and offset (1e-9 of
     /// the scene size); a pair straddling a bucket boundary is missed, which
@@ -331,9 +349,66 @@ impl Scene {
         out
     }
 
+    /// Puts the later polygon of every coincident overlapping pair
+    /// ([`Scene::coincident_overlaps`]) on top of the earlier one, as a
+    /// rug lies on a floor or a poster on a wall: it is moved
+    /// [`STACK_LIFT`] of the scene size along its normal (again for each
+    /// polygon below it in a stack), so the earlier polygon is dark where
+    /// it is covered and the light on the overlap is counted once. Returns
+    /// how many pairs were stacked; they are added to [`Scene::stacked`].
+    ///
+    /// Order is the user's way to say which is on top. A covered emitter
+    /// keeps emitting; its light beneath the cover reaches only the
+    /// cover's back.
+    pub fn stack_coincident(&mut self) -> usize {
+        self.stack_pending = false;
+        let lift = STACK_LIFT * self.size();
+        let mut count = 0;
+        // A pair lifted together (both over a third) meets again one lift
+        // up; it is stacked again but recorded once.
+        let mut seen: std::collections::HashSet<(PolygonId, PolygonId)> =
+            self.stacked.iter().copied().collect();
+        for _ in 0..MAX_STACK_ROUNDS {
+            let pairs = self.coincident_overlaps();
+            if pairs.is_empty() {
+                break;
+            }
+            let mut above: Vec<PolygonId> = pairs.iter().map(|&(_, b)| b).collect();
+            above.sort_unstable();
+            above.dedup();
+            for &b in &above {
+                let p = &mut self.polygons[b];
+                let d = p.frame.n * lift;
+                for v in &mut p.vertices {
+                    *v += d;
+                }
+                p.frame.origin += d;
+                p.centroid += d;
+            }
+            for pair in pairs {
+                if seen.insert(pair) {
+                    self.stacked.push(pair);
+                    count += 1;
+                }
+            }
+        }
+        count
+    }
+
+    /// Whether [`Scene::stack_coincident`] may have pairs to stack.
+    pub fn stack_pending(&self) -> bool {
+        self.stack_pending
+    }
+
+    /// Marks the scene as edited: the next solve through the script layer
+    /// stacks its coincident pairs first.
+    pub fn mark_edited(&mut self) {
+        self.stack_pending = true;
+    }
+
     /// The area (m²) of the overlap of `a` and `b`, a pair from
-    /// [`Scene::coincident_overlaps`]: the part of the surface whose light
-    /// is counted twice. Only meaningful for such a pair (it projects `b`
+    /// [`Scene::coincident_overlaps`] or [`Scene::stacked`]: the part of
+    /// `a` that `b` covers. Only meaningful for such a pair (it projects `b`
     /// onto `a`'s plane); 0 for an id out of range.
     pub fn coincident_overlap_area(&self, a: PolygonId, b: PolygonId) -> f64 {
         match (self.polygons.get(a), self.polygons.get(b)) {

@@ -744,13 +744,16 @@ fn import(
             }
         }
     }
-    let pairs = scene.coincident_overlaps();
+    // Face order decides which of a coincident pair is on top.
+    scene.stack_coincident();
+    let pairs = scene.stacked.clone();
     for &(a, b) in pairs.iter().take(20) {
         diagnostics.push(Diagnostic {
             location: format!("{}: polygons {a} and {b}", path.display()),
-            message: "coincident and overlapping (z-fighting): both receive the light falling \
-                      on the overlap, so it is counted twice; remove one or move it apart"
-                .into(),
+            message: format!(
+                "coincident and overlapping (z-fighting): {b}, the later face, lies on {a}, \
+                 which is dark beneath it; reorder the faces or move one apart if that is not meant"
+            ),
         });
     }
     if pairs.len() > 20 {

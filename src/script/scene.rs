@@ -23,20 +23,35 @@ pub struct SceneHandle(Arc<RwLock<Arc<Scene>>>);
 
 impl SceneHandle {
     /// Wraps a scene.
-    pub fn new(scene: Scene) -> SceneHandle {
+    pub fn new(mut scene: Scene) -> SceneHandle {
+        scene.mark_edited();
         SceneHandle(Arc::new(RwLock::new(Arc::new(scene))))
     }
 
-    /// The scene as it is now; later edits do not change the snapshot
-    /// (they copy the scene first if a snapshot is still alive).
+    /// The scene as it is now, its coincident polygons stacked
+    /// ([`Scene::stack_coincident`]: the later of a pair lies on the
+    /// earlier); later edits do not change the snapshot (they copy the
+    /// scene first if a snapshot is still alive).
     pub fn snapshot(&self) -> Arc<Scene> {
-        self.0.read().unwrap_or_else(|e| e.into_inner()).clone()
+        {
+            let guard = self.0.read().unwrap_or_else(|e| e.into_inner());
+            if !guard.stack_pending() {
+                return guard.clone();
+            }
+        }
+        let mut guard = self.0.write().unwrap_or_else(|e| e.into_inner());
+        if guard.stack_pending() {
+            Arc::make_mut(&mut guard).stack_coincident();
+        }
+        guard.clone()
     }
 
     /// Applies `f` to the scene.
     pub fn modify<R>(&self, f: impl FnOnce(&mut Scene) -> R) -> R {
         let mut guard = self.0.write().unwrap_or_else(|e| e.into_inner());
-        f(Arc::make_mut(&mut guard))
+        let scene = Arc::make_mut(&mut guard);
+        scene.mark_edited();
+        f(scene)
     }
 
     /// True when both handles refer to the same scene.
@@ -395,6 +410,9 @@ fn register_scene(engine: &mut Engine, ctx: &ScriptContext) {
                 let first = sc.polygons.len();
                 sc.polygons.extend(o.polygons.iter().cloned());
                 sc.diagnostics.extend(o.diagnostics.iter().cloned());
+                // The copies keep their stacking (the snapshot stacked them).
+                sc.stacked
+                    .extend(o.stacked.iter().map(|&(a, b)| (a + first, b + first)));
                 ids((first..sc.polygons.len()).collect())
             })
         });
@@ -464,11 +482,11 @@ fn register_scene(engine: &mut Engine, ctx: &ScriptContext) {
                 .collect()
         });
     FuncRegistration::new("coincident_pairs")
-        .with_comments(["/// Pairs of polygons in one plane, facing the same way, whose interiors overlap (z-fighting): array of `#{ a: id, b: id, overlap_area: m² }` with a < b, sorted. Both receive the light falling on the overlap, so it is counted twice; remove one of each pair. `global_pass` and `solve` warn about them.\n///\n/// ```rhai\n/// let s = scene();\n/// let m = material(#{ reflectance: [0.5, 0.5, 0.5] });\n/// s.add_quad([0, 0, 0], [0, 0, 1], [1, 0, 0], m);\n/// s.add_quad([0.5, 0, 0.5], [0, 0, 1], [1, 0, 0], m);\n/// s.coincident_pairs() // [#{ a: 0, b: 1, overlap_area: 0.25 }]\n/// ```"])
+        .with_comments(["/// Pairs of polygons in one plane, facing the same way, whose interiors overlap (z-fighting): array of `#{ a: id, b: id, overlap_area: m² }` with a < b, sorted. The later polygon of a pair lies on the earlier one (lifted by 1e-6 of the scene size before any stage runs), so `a` is dark where `b` covers it and the light there is counted once; add them in the other order to put `a` on top. `global_pass` and `solve` warn about them.\n///\n/// ```rhai\n/// let s = scene();\n/// let m = material(#{ reflectance: [0.5, 0.5, 0.5] });\n/// s.add_quad([0, 0, 0], [0, 0, 1], [1, 0, 0], m);\n/// s.add_quad([0.5, 0, 0.5], [0, 0, 1], [1, 0, 0], m);\n/// s.coincident_pairs() // [#{ a: 0, b: 1, overlap_area: 0.25 }]\n/// ```"])
         .with_params_info(["Array"])
         .register_into_engine(engine, |s: &mut SceneHandle| -> Array {
             let sc = s.snapshot();
-            sc.coincident_overlaps()
+            coincident_pairs(&sc)
                 .into_iter()
                 .map(|(a, b)| {
                     let mut m = Map::new();
@@ -507,7 +525,7 @@ fn register_scene(engine: &mut Engine, ctx: &ScriptContext) {
             );
             m.insert(
                 "coincident_pairs".into(),
-                Dynamic::from_int(sc.coincident_overlaps().len() as i64),
+                Dynamic::from_int(coincident_pairs(&sc).len() as i64),
             );
             m
         });
@@ -516,11 +534,20 @@ fn register_scene(engine: &mut Engine, ctx: &ScriptContext) {
 /// How many coincident pairs a warning names before it says "…".
 const WARN_PAIRS_LISTED: usize = 3;
 
+/// The coincident pairs of `s`, stacked or not, sorted.
+fn coincident_pairs(s: &Scene) -> Vec<(PolygonId, PolygonId)> {
+    let mut pairs = s.stacked.clone();
+    pairs.extend(s.coincident_overlaps());
+    pairs.sort_unstable();
+    pairs.dedup();
+    pairs
+}
+
 /// The warning a stage prints before it solves a scene with z-fighting
-/// pairs ([`Scene::coincident_overlaps`]), naming the first few and the
-/// total; `None` when there are none.
+/// pairs ([`Scene::stacked`], or still coincident), naming the first few
+/// and the total; `None` when there are none.
 pub fn coincident_warning(s: &Scene) -> Option<String> {
-    let pairs = s.coincident_overlaps();
+    let pairs = coincident_pairs(s);
     let n = pairs.len();
     if n == 0 {
         return None;
@@ -533,13 +560,19 @@ pub fn coincident_warning(s: &Scene) -> Option<String> {
     if n > WARN_PAIRS_LISTED {
         listed.push("…".into());
     }
-    let (pairs_word, whose, fix) = if n == 1 {
-        ("pair", "its", "remove one of the two")
+    let (pairs_word, which) = if n == 1 {
+        (
+            "pair",
+            "the later lies on the earlier, which is dark beneath it",
+        )
     } else {
-        ("pairs", "their", "remove one of each pair")
+        (
+            "pairs",
+            "the later of each lies on the earlier, which is dark beneath it",
+        )
     };
     Some(format!(
-        "scene has {n} coincident overlapping polygon {pairs_word} ({}): {whose} overlap's light is counted twice; {fix} (see s.coincident_pairs())",
+        "scene has {n} coincident overlapping polygon {pairs_word} ({}): {which}; reorder or move them if that is not meant (see s.coincident_pairs())",
         listed.join(", ")
     ))
 }

@@ -613,3 +613,69 @@ fn an_indirectly_lit_ceiling_gathers_what_the_leaves_send() {
     }
     assert!(worst < 0.07, "worst relative difference {worst}");
 }
+
+/// A rug lying in the floor's plane (z-fighting) is counted once: stacked
+/// (`Scene::stack_coincident`), the later polygon covers the floor, the
+/// floor is dark beneath it, and power emitted = absorbed within 1 % by
+/// traced rays. Left coincident, both are lit and the room absorbs more
+/// than its lamp emits.
+#[test]
+fn a_rug_coincident_with_the_floor_is_counted_once() {
+    let build = || {
+        let mut s = Scene::new();
+        let room = s
+            .add_room(DVec3::ZERO, DVec3::new(2.0, 2.0, 2.0), material(0.6, 0.0))
+            .unwrap();
+        s.add_quad(
+            DVec3::new(0.8, 1.9, 0.8),
+            DVec3::new(0.4, 0.0, 0.0),
+            DVec3::new(0.0, 0.0, 0.4),
+            material(0.2, 30.0),
+        )
+        .unwrap();
+        let rug = s
+            .add_quad(
+                DVec3::new(0.3, 0.0, 0.3),
+                DVec3::new(0.0, 0.0, 1.4),
+                DVec3::new(1.4, 0.0, 0.0),
+                material(0.3, 0.0),
+            )
+            .unwrap();
+        assert!(s.polygons[rug].normal().y > 0.0);
+        (s, room[0], rug)
+    };
+    let (mut s, floor, rug) = build();
+    assert_eq!(s.coincident_overlaps(), vec![(floor, rug)]);
+    assert_eq!(s.stack_coincident(), 1);
+    assert_eq!(s.stacked, vec![(floor, rug)]);
+    assert!(s.coincident_overlaps().is_empty());
+    let tracer = Tracer::new(&s);
+    let g = solve(&s, &tracer, Accuracy::Low);
+    let bal = trace_balance(&s, &tracer, &g, 60_000);
+    assert!(
+        bal.error() < 0.01,
+        "stacked: balance off by {}",
+        bal.error()
+    );
+    let centre = DVec3::new(1.0, 0.0, 1.0);
+    let under = g.radiosity(floor, centre).unwrap()[0];
+    let on = g.radiosity(rug, centre).unwrap()[0];
+    // ρ E F = 0.3 · 30 · 0.014 directly below the lamp, plus the room.
+    assert!(on > 0.13, "rug {on}");
+    assert!(under < 1e-3 * on, "floor under the rug {under}, rug {on}");
+    let corner = g.radiosity(floor, DVec3::new(0.1, 0.0, 0.1)).unwrap()[0];
+    assert!(
+        corner > 0.2 * on,
+        "floor outside the rug {corner}, rug {on}"
+    );
+
+    let (s, _, _) = build();
+    let tracer = Tracer::new(&s);
+    let g = solve(&s, &tracer, Accuracy::Low);
+    let bal = trace_balance(&s, &tracer, &g, 60_000);
+    assert!(
+        bal.error() > 0.05,
+        "coincident: balance off by only {}",
+        bal.error()
+    );
+}

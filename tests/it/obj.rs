@@ -112,8 +112,14 @@ fn degenerate_faces_are_skipped_with_warnings_and_ids_stay_dense() {
             .count(),
         4
     );
-    // Polygon 1 is the last face (`f 2 3 1`), the second one kept.
-    assert_eq!(s.polygons[1].vertices[0], DVec3::X);
+    // Polygon 1 is the last face (`f 2 3 1`), the second one kept: the
+    // same triangle as polygon 0, so it is stacked on it (lifted by
+    // `STACK_LIFT` of the scene size).
+    assert_eq!(s.stacked, vec![(0, 1)]);
+    let lift = penumbra::scene::STACK_LIFT * s.size();
+    assert!(
+        (s.polygons[1].vertices[0] - DVec3::X - s.polygons[1].normal() * lift).length() < 1e-15
+    );
 }
 
 #[test]

@@ -174,53 +174,75 @@ fn scene_without_emitters_is_black_everywhere() {
     assert!(r.image.pixels().iter().all(|p| *p == [0.0; 3]));
 }
 
-/// Polygons in the same plane overlapping each other (z-fighting): they
-/// neither shadow nor light each other, so each gets what it would get
-/// alone; a coincident polygon facing the other way stays dark.
+/// Polygons in the same plane overlapping each other (z-fighting), once
+/// stacked (`Scene::stack_coincident`, as the script layer does before it
+/// solves): the later lies on the earlier, so the floor is dark under the
+/// quad and the quad gets what the floor gets without it; a coincident
+/// polygon facing the other way stays dark, and the camera sees the quad.
 #[test]
-fn coincident_polygons_do_not_shadow_each_other() {
-    let mut s = Scene::new();
-    let f = floor(&mut s, grey(0.5));
-    // Same plane, same facing, overlapping the floor's middle.
-    let same = s
-        .add_quad(
-            DVec3::new(0.5, 0.0, 0.5),
-            DVec3::new(0.0, 0.0, 1.0),
-            DVec3::new(1.0, 0.0, 0.0),
-            grey(0.5),
-        )
-        .unwrap();
-    // Same plane, facing down (its back to the lamp).
-    let flipped = s
-        .add_quad(
-            DVec3::new(0.2, 0.0, 0.2),
-            DVec3::new(1.0, 0.0, 0.0),
-            DVec3::new(0.0, 0.0, 1.0),
-            grey(0.5),
-        )
-        .unwrap();
-    let l = ceiling_lamp(&mut s, 1.0, 10.0);
-    let r = pipeline(&s, DVec3::new(1.0, 1.5, 3.5), DVec3::new(1.0, 0.0, 1.0));
+fn a_coincident_polygon_lies_on_the_earlier_one() {
+    let build = |with_quad: bool| {
+        let mut s = Scene::new();
+        let f = floor(&mut s, grey(0.5));
+        // Same plane, same facing, overlapping the floor's middle.
+        let same = with_quad.then(|| {
+            s.add_quad(
+                DVec3::new(0.5, 0.0, 0.5),
+                DVec3::new(0.0, 0.0, 1.0),
+                DVec3::new(1.0, 0.0, 0.0),
+                grey(0.5),
+            )
+            .unwrap()
+        });
+        // Same plane, facing down (its back to the lamp).
+        let flipped = s
+            .add_quad(
+                DVec3::new(0.2, 0.0, 0.2),
+                DVec3::new(1.0, 0.0, 0.0),
+                DVec3::new(0.0, 0.0, 1.0),
+                grey(0.5),
+            )
+            .unwrap();
+        let l = ceiling_lamp(&mut s, 1.0, 10.0);
+        assert_eq!(s.stack_coincident(), usize::from(with_quad));
+        (s, f, same, flipped, l)
+    };
+    let (s, f, same, flipped, l) = build(true);
+    let same = same.unwrap();
+    let (eye, target) = (DVec3::new(1.0, 1.5, 3.5), DVec3::new(1.0, 0.0, 1.0));
+    let r = pipeline(&s, eye, target);
+    let (s0, f0, _, _, _) = build(false);
+    let r0 = pipeline(&s0, eye, target);
     assert!(all_pixels_finite_and_non_negative(&r.image));
     for x in [DVec3::new(1.0, 0.0, 1.0), DVec3::new(0.6, 0.0, 1.1)] {
+        let alone = r0.local.radiosity(f0, x).unwrap()[0];
         let bf = r.local.radiosity(f, x).unwrap()[0];
         let bs = r.local.radiosity(same, x).unwrap()[0];
-        // ρ E F with F ≈ 0.074 under the lamp's centre: lit, and equal.
-        assert!(bf > 0.15, "floor {bf}");
+        // ρ E F with F ≈ 0.074 under the lamp's centre.
+        assert!(alone > 0.15, "floor alone {alone}");
         assert!(
-            (bf - bs).abs() < 0.02 * bf,
-            "floor {bf}, coincident {bs} at {x}"
+            (bs - alone).abs() < 0.02 * alone,
+            "quad {bs}, floor without it {alone} at {x}"
         );
+        assert!(bf < 1e-3 * alone, "floor under the quad {bf} at {x}");
         assert_eq!(r.local.radiosity(flipped, x), Some(Spectrum::ZERO));
     }
     assert_eq!(r.global.average_radiosity(flipped), Some(Spectrum::ZERO));
     assert!(r.global.average_radiosity(l).unwrap()[0] >= 10.0);
+    // The image's centre looks at the quad's middle: lit, as without it.
+    let (w, h) = (r.image.width(), r.image.height());
+    let centre = |img: &Image| img.pixels()[(h / 2 * w + w / 2) as usize][0];
+    let (lit, alone) = (centre(&r.image), centre(&r0.image));
+    assert!(
+        alone > 0.0 && (lit - alone).abs() < 0.05 * alone,
+        "centre pixel {lit}, without the quad {alone}"
+    );
 }
 
-/// Z-fighting is reported: an overlapping same-facing quad in the floor's
-/// plane is found; a tile sharing only an edge, a quad facing the other
-/// way and one lifted 1 mm are not. The OBJ importer turns each pair into a
-/// diagnostic naming both polygons.
+/// Z-fighting is reported and stacked: an overlapping same-facing quad in
+/// the floor's plane is found; a tile sharing only an edge, a quad facing
+/// the other way and one lifted 1 mm are not. The OBJ importer turns each
+/// pair into a diagnostic naming both polygons.
 #[test]
 fn coincident_overlapping_polygons_are_reported() {
     let mut s = Scene::new();
@@ -237,6 +259,31 @@ fn coincident_overlapping_polygons_are_reported() {
     assert!(s.polygons[same].normal().y > 0.0);
     assert_eq!(s.coincident_overlaps(), vec![(f, same)]);
 
+    // Stacking lifts the later of the pair by STACK_LIFT of the scene size,
+    // records the pair and leaves nothing coincident; a second call has
+    // nothing to do. A third quad over both goes one lift higher.
+    let top = quad(&mut s, DVec3::new(0.7, 0.0, 0.7), true);
+    let before: Vec<Vec<DVec3>> = s.polygons.iter().map(|p| p.vertices.clone()).collect();
+    let lift = penumbra::scene::STACK_LIFT * s.size();
+    assert_eq!(s.stack_coincident(), 3);
+    assert_eq!(s.stacked, vec![(f, same), (f, top), (same, top)]);
+    assert!(s.coincident_overlaps().is_empty());
+    assert_eq!(s.stack_coincident(), 0);
+    for (id, p) in s.polygons.iter().enumerate() {
+        let up = match id {
+            _ if id == same => lift,
+            _ if id == top => 2.0 * lift,
+            _ => 0.0,
+        };
+        for (v, w) in p.vertices.iter().zip(&before[id]) {
+            assert!(
+                (*v - *w - DVec3::Y * up).length() < 1e-15,
+                "{id}: {v} from {w}"
+            );
+        }
+        assert!((p.frame.origin - p.vertices[0]).length() < 1e-15);
+    }
+
     let obj = "v 0 0 0\nv 2 0 0\nv 2 0 -2\nv 0 0 -2\nv 0.5 0 -0.5\nv 1.5 0 -0.5\nv 1.5 0 -1.5\nv 0.5 0 -1.5\n\
                f 1 2 3 4\nf 5 6 7 8\n";
     let scene = penumbra::scene::obj::load_obj_from_str(obj, None, "zfight.obj").unwrap();
@@ -248,9 +295,12 @@ fn coincident_overlapping_polygons_are_reported() {
     assert!(
         notes
             .iter()
-            .any(|n| n.contains("polygons 0 and 1") && n.contains("coincident")),
+            .any(|n| n.contains("polygons 0 and 1") && n.contains("1, the later face, lies on 0")),
         "{notes:?}"
     );
+    // The importer stacks them itself: face order decides.
+    assert_eq!(scene.stacked, vec![(0, 1)]);
+    assert!(scene.coincident_overlaps().is_empty());
 }
 
 /// Two upright quads piercing each other (an X) on a floor under a lamp:

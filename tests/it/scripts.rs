@@ -418,7 +418,8 @@ fn coincident_quads_warn_once_on_stderr_unless_quiet() {
         warnings,
         [
             "warning: scene has 5 coincident overlapping polygon pairs (0 & 2, 0 & 3, 0 & 4, …): \
-          their overlap's light is counted twice; remove one of each pair (see s.coincident_pairs())"
+          the later of each lies on the earlier, which is dark beneath it; reorder or move them if \
+          that is not meant (see s.coincident_pairs())"
         ],
         "{err}"
     );
@@ -431,7 +432,7 @@ fn coincident_quads_warn_once_on_stderr_unless_quiet() {
     assert!(
         err.contains(
             "warning: scene has 1 coincident overlapping polygon pair (0 & 2): \
-             its overlap's light is counted twice; remove one of the two"
+             the later lies on the earlier, which is dark beneath it"
         ),
         "{err}"
     );

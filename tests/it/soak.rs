@@ -5,28 +5,42 @@
 //! 1 % for every solved scene (traced escape, see `energy.rs`), peak memory
 //! reported from `/proc/self/status`.
 //!
-//! Ignored by default (about 12 minutes in release on a loaded 2-core
-//! machine): `cargo test --release --test it soak -- --ignored --nocapture`.
+//! Ignored by default (about 4.5 minutes in release at low on an idle
+//! 2-core machine): `cargo test --release --test it soak -- --ignored --nocapture`.
 //! `SOAK_SCENES=n` and `SOAK_FIRST=k` pick other seeds; `SOAK_ACCURACY`,
-//! `SOAK_TOLERANCE`, `SOAK_VIS_RAYS`, `SOAK_MIN_RHO`, `SOAK_NO_COINCIDENT`
-//! and `SOAK_DETAIL` (per-polygon arrivals) are probes for the energy
-//! balance.
+//! `SOAK_TOLERANCE`, `SOAK_VIS_RAYS`, `SOAK_MIN_RHO`, `SOAK_NO_COINCIDENT`,
+//! `SOAK_NO_STACK` (z-fighting left unresolved) and `SOAK_DETAIL=channel`
+//! (per-polygon arrivals) are probes for the energy balance.
 //!
-//! Scenes with coincident overlapping polygons (z-fighting; 28 of seeds
-//! 0..80) are reported apart and not held to 1 %: the solver lights both
-//! copies of the overlap, which `global_pass` warns about, and the traced
-//! balance cannot arbitrate (its rays hit one copy).
+//! Scenes with coincident overlapping polygons (z-fighting: 201 of seeds
+//! 0..500, a quad in the floor's plane) are stacked first
+//! (`Scene::stack_coincident`, as the script layer and the OBJ importer
+//! do: the later lies on the earlier) and held to 1 % like the others;
+//! they are also summarised apart.
 //!
-//! Session 7 (quadrature over the smaller node, solid-angle visibility
-//! sampling, random stratum pairing, power-weighted resampling), seeds
-//! 0..80, idle machine: low 44 s, the 52 scenes without z-fighting median
-//! 0.52 %, 90th percentile 1.30 %, 42 within 1 %, worst 2.0 % (seed 7);
-//! medium 215 s, median 0.61 %, 90th percentile 1.09 %, 45 within 1 %,
-//! worst 2.2 % (seed 30). The 28 with z-fighting: median 1.6 %, worst
-//! 11 %. Every remaining miss is a deficit (the solver delivers less than
-//! the rays), and 64 rays per estimate instead of 16 bring seeds 0..40 to
-//! a worst of 1.15 %: what is left is the sampled visibility, including
-//! pairs whose 16 rays are all blocked and which are dropped as occluded.
+//! Session 9 build, seeds 0..500 at low (362 s on a 2-core machine
+//! running two fuzzers): 0 panics, 0 stage errors, none stopped at a
+//! budget, 10,409 polygons, 216,694 leaves, 865,136 elements, VmHWM 42 MB,
+//! slowest scene 5.1 s (seed 493). Energy balance over the 500: median
+//! 0.39 %, 90th percentile 1.12 %, 434 within 1 % (305 within 0.5 %),
+//! worst 3.9 % (seed 332); the 201 stacked ones alone: median 0.44 %,
+//! 165 within 1 %, worst 3.6 %. Before stacking, those 200 (lit on both
+//! copies, and not held to 1 %) had median 1.2 % and worst 27 %, and the
+//! other 299 were as now: 269 within 1 %, median 0.34 %. Seeds 0..80 at
+//! medium before stacking (one thread): 49 of the 52 without z-fighting
+//! within 1 %, median 0.46 %, worst 1.5 % (seed 7), VmHWM 182 MB.
+//!
+//! The misses have both signs (about two deficits to one surplus) and sit
+//! on receivers left as one large leaf at the low preset: seed 332's
+//! floor (8 m², one leaf) gathers 9 % too much indirect light, most of it
+//! from a wall's hot spot, and 64 descent rays per part instead of 8
+//! (`solve::DESCENT_RAYS`) bring it within 1 % — the noise of the few rays
+//! that weight a non-uniform source's parts, which does not average out
+//! over one leaf. 64 rays everywhere cost 2.8× the soak's time (49 of 52
+//! within 1 % at low on seeds 0..80).
+//!
+//! Session 7, seeds 0..80: low 44 s, 42 of 52 within 1 %, median 0.52 %,
+//! worst 2.0 %; medium 45 of 52, median 0.61 %, worst 2.2 %.
 //!
 //! Session 6, seeds 0..80 over all scenes: low median imbalance 1.19 %,
 //! 34 of 80 within 1 %, worst 12.3 %; medium median 0.98 %, 41 of 80
@@ -272,16 +286,19 @@ struct Outcome {
     energy_error: Option<f64>,
     /// The figures behind it (channel 0).
     energy_detail: String,
-    /// The scene has coincident overlapping polygons (z-fighting): the
-    /// solver lights both copies, the traced balance sees one, and
-    /// `global_pass` warns (`Scene::coincident_overlaps`).
+    /// The scene had coincident overlapping polygons (z-fighting), which
+    /// `Scene::stack_coincident` stacked (or, with `SOAK_NO_STACK`, left
+    /// lighting both copies); also summarised apart.
     coincident: bool,
     seconds: f64,
 }
 
 fn run_scene(seed: u64) -> Result<Outcome, String> {
     let start = Instant::now();
-    let (scene, kind) = random_scene(seed);
+    let (mut scene, kind) = random_scene(seed);
+    if std::env::var("SOAK_NO_STACK").is_err() {
+        scene.stack_coincident();
+    }
     let c = Control::none();
     let tracer = Tracer::new(&scene);
     let mut laps = Vec::new();
@@ -360,20 +377,22 @@ fn run_scene(seed: u64) -> Result<Outcome, String> {
             laps.join(", ")
         );
     }
-    if std::env::var("SOAK_DETAIL").is_ok() {
+    if let Ok(ch) = std::env::var("SOAK_DETAIL") {
+        // The channel to detail: `SOAK_DETAIL=1` is green.
+        let ch = ch.parse::<usize>().unwrap_or(0).min(2);
         for (id, p) in scene.polygons.iter().enumerate() {
             let (h, t) = (
-                bal.incident_per_polygon[id][0],
-                bal.front_per_polygon[id][0],
+                bal.incident_per_polygon[id][ch],
+                bal.front_per_polygon[id][ch],
             );
-            if (h - t).abs() > 1e-3 * bal.emitted[0] {
+            if (h - t).abs() > 1e-3 * bal.emitted[ch] || p.material.emission[ch] > 0.0 {
                 eprintln!(
                     "seed {seed} polygon {id}: solver {h:.4}, traced {t:.4}, normal {:.2?}, centroid {:.2?}, area {:.3}, rho {:.2}, E {:.2}, {} leaves",
                     p.normal(),
                     p.centroid,
                     p.area,
-                    p.material.reflectance[0],
-                    p.material.emission[0],
+                    p.material.reflectance[ch],
+                    p.material.emission[ch],
                     g.tree(id).unwrap().leaves().count()
                 );
             }
@@ -384,7 +403,7 @@ fn run_scene(seed: u64) -> Result<Outcome, String> {
         leaves: g.stats.leaf_nodes,
         elements: l.stats.elements,
         energy_error: Some(bal.error()),
-        coincident: !scene.coincident_overlaps().is_empty(),
+        coincident: !scene.coincident_overlaps().is_empty() || !scene.stacked.is_empty(),
         energy_detail: format!(
             "{kind:?}, {} polygons, {} leaves; per channel {:.1e}/{:.1e}/{:.1e}; red: emitted {:.4}, \
              absorbed {:.4}, back {:.4}, escaped {:.4}; arriving at front faces: solver {:.4}, traced {:.4}",
@@ -455,9 +474,11 @@ fn soak_random_scenes_through_the_whole_pipeline() {
                     slowest = (o.seconds, seed);
                 }
                 match o.energy_error {
-                    Some(e) if o.coincident => energy_coincident.push(e),
                     Some(e) => {
                         energy.push(e);
+                        if o.coincident {
+                            energy_coincident.push(e);
+                        }
                         if e > worst.0 {
                             worst = (e, seed);
                         }
@@ -510,11 +531,8 @@ fn soak_random_scenes_through_the_whole_pipeline() {
         "soak: energy balance over {}; {other_failures} panics or stage errors",
         summary(&mut energy)
     );
-    // Not held to 1 %: the light on a z-fighting overlap is counted on both
-    // copies, which the tool warns about (and which the traced balance
-    // cannot arbitrate: its rays hit one copy).
     eprintln!(
-        "soak: scenes with coincident overlapping polygons (warned, not held to 1 %): {}",
+        "soak: of which with coincident polygons stacked (z-fighting): {}",
         summary(&mut energy_coincident)
     );
     eprintln!(

@@ -1,5 +1,6 @@
 // Coincident (z-fighting) polygons in scripts: `s.stats().coincident_pairs`
-// counts them and `s.coincident_pairs()` lists them, with the overlap's area.
+// counts them and `s.coincident_pairs()` lists them, with the overlap's area;
+// the later of a pair lies on the earlier, which is dark beneath it.
 // (The warning `global_pass` prints is checked from Rust, on stderr.)
 import "testing" as t;
 
@@ -41,3 +42,23 @@ let rug2 = room.add_quad([2.5, 0, 2.5], [0, 0, 1], [1, 0, 0], grey);
 t::assert_eq(room.stats().coincident_pairs, 2, "two rugs, two pairs");
 let p = room.coincident_pairs();
 t::assert_eq([p[0].a, p[0].b, p[1].a, p[1].b], [r[0], rug, r[0], rug2], "sorted pairs");
+
+// Solved under a lamp, the rug is lit and the floor beneath it is dark;
+// the floor around it is lit.
+let lamp = room.add_quad([1.5, 2.9, 1.5], [1, 0, 0], [0, 0, 1],
+    material(#{ reflectance: [0.2, 0.2, 0.2], emission: [20, 20, 20] }));
+let g = global_pass(room, #{ accuracy: "low" });
+let under = g.radiosity(r[0], [1.5, 0, 1.5]);
+let on = g.radiosity(rug, [1.5, 0, 1.5]);
+let around = g.radiosity(r[0], [0.5, 0, 0.5]);
+t::assert_true(on[0] > 0.1, `rug lit: ${on}`);
+t::assert_true(under[0] < 1e-3 * on[0], `floor under the rug dark: ${under}`);
+t::assert_true(around[0] > 0.1 * on[0], `floor around the rug lit: ${around}`);
+t::assert_eq(room.coincident_pairs().len(), 2, "still listed after the solve");
+
+// A copy keeps the stacking and its pairs, ids offset.
+let copy = scene();
+copy.add_quad([10, 0, 10], [0, 0, 1], [1, 0, 0], grey);
+copy.add_scene(room);
+let cp = copy.coincident_pairs();
+t::assert_eq([cp[0].a, cp[0].b, cp[1].a, cp[1].b], [r[0] + 1, rug + 1, r[0] + 1, rug2 + 1], "copied pairs");
