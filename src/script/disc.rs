@@ -119,7 +119,7 @@ fn discontinuities(
 ) -> RhaiResult<DiscHandle> {
     let call = "discontinuities";
     let o = Options::new(call, map, &["sources", "orders", "length_tolerance"])?;
-    let scene = s.snapshot();
+    let scene = s.stacked_snapshot();
     let mut opts = DiscontinuityOptions {
         sources: read_sources(&o, call, "sources", scene.polygon_count())?,
         ..Default::default()

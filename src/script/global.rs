@@ -311,7 +311,7 @@ pub fn register(engine: &mut Engine, ctx: &ScriptContext) {
             engine,
             move |s: &mut super::SceneHandle, map: Map| -> RhaiResult<GlobalHandle> {
                 let o = Options::new("global_pass", map, GLOBAL_KEYS)?;
-                run_global(&c, "global_pass", s.snapshot(), &o)
+                run_global(&c, "global_pass", s.stacked_snapshot(), &o)
             },
         );
     let c = ctx.clone();
@@ -324,7 +324,7 @@ pub fn register(engine: &mut Engine, ctx: &ScriptContext) {
                 run_global(
                     &c,
                     "global_pass",
-                    s.snapshot(),
+                    s.stacked_snapshot(),
                     &Options::empty("global_pass"),
                 )
             },

@@ -252,7 +252,7 @@ fn solve(ctx: &ScriptContext, s: &super::SceneHandle, map: Map) -> RhaiResult<Lo
     let call = "solve";
     let keys = solve_keys();
     let o = Options::new(call, map, &keys)?;
-    let g = run_global(ctx, call, s.snapshot(), &o)?;
+    let g = run_global(ctx, call, s.stacked_snapshot(), &o)?;
     // The local pass meshes with what the global pass used (the same
     // `discontinuities` choice), so nothing is located twice.
     let default = match &g.discontinuities {

@@ -28,11 +28,18 @@ impl SceneHandle {
         SceneHandle(Arc::new(RwLock::new(Arc::new(scene))))
     }
 
-    /// The scene as it is now, its coincident polygons stacked
-    /// ([`Scene::stack_coincident`]: the later of a pair lies on the
-    /// earlier); later edits do not change the snapshot (they copy the
-    /// scene first if a snapshot is still alive).
+    /// The scene as it is now; later edits do not change the snapshot
+    /// (they copy the scene first if a snapshot is still alive).
     pub fn snapshot(&self) -> Arc<Scene> {
+        self.0.read().unwrap_or_else(|e| e.into_inner()).clone()
+    }
+
+    /// [`SceneHandle::snapshot`] with the coincident polygons stacked
+    /// first ([`Scene::stack_coincident`]: the later of a pair lies on the
+    /// earlier), as every stage takes it. Only stages pay for the search
+    /// (once after any edits), so a script that queries as it builds stays
+    /// linear.
+    pub fn stacked_snapshot(&self) -> Arc<Scene> {
         {
             let guard = self.0.read().unwrap_or_else(|e| e.into_inner());
             if !guard.stack_pending() {
