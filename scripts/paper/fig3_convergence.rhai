@@ -150,7 +150,13 @@ if variant == "pyramid" {
     occ.pts = ccw(occ.pts);
     for q in occ.pts { base.push([q[0], 0.0, q[1]]); }
     occ.h = 2.5;
-    s.add_pyramid(base, [0.0, 2.5, 0.0], black);
+    // add_pyramid wants the base counter-clockwise seen from the apex
+    // (above), the reverse of `occ.pts`' order in (x, z); the other way
+    // round the pyramid is inside out and its base, facing up, lies on
+    // the floor as a coincident pair.
+    let up = base;
+    up.reverse();
+    s.add_pyramid(up, [0.0, 2.5, 0.0], black);
     for cxz in [[-1.5, -0.5], [1.2, 0.8]] {
         let cx = cxz[0]; let cz = cxz[1];
         let tri = [[cx - 0.3, cz - 0.25], [cx + 0.3, cz - 0.25], [cx, cz + 0.35]];

@@ -359,7 +359,12 @@ impl Scene {
     ///
     /// Order is the user's way to say which is on top. A covered emitter
     /// keeps emitting; its light beneath the cover reaches only the
-    /// cover's back.
+    /// cover's back. A lifted face of a closed object leaves its
+    /// neighbours by the lift, and its edges then cast discontinuities of
+    /// their own next to the neighbours' (the exhibit room's pyramid base,
+    /// which lies in the plane of a box's bottom: 235 → 246 segments and
+    /// 2,315 → 2,926 leaves at high); a lone cover (a rug, a poster) has
+    /// no neighbours to leave.
     pub fn stack_coincident(&mut self) -> usize {
         self.stack_pending = false;
         let lift = STACK_LIFT * self.size();
