@@ -5,7 +5,7 @@
 //! 1 % for every solved scene (traced escape, see `energy.rs`), peak memory
 //! reported from `/proc/self/status`.
 //!
-//! Ignored by default (about 4.5 minutes in release at low on an idle
+//! Ignored by default (about 4 minutes in release at low on an idle
 //! 2-core machine): `cargo test --release --test it soak -- --ignored --nocapture`.
 //! `SOAK_SCENES=n` and `SOAK_FIRST=k` pick other seeds; `SOAK_ACCURACY`,
 //! `SOAK_TOLERANCE`, `SOAK_VIS_RAYS`, `SOAK_MIN_RHO`, `SOAK_NO_COINCIDENT`,
@@ -18,10 +18,10 @@
 //! do: the later lies on the earlier) and held to 1 % like the others;
 //! they are also summarised apart.
 //!
-//! Session 9 build, seeds 0..500 at low (362 s on a 2-core machine
-//! running two fuzzers): 0 panics, 0 stage errors, none stopped at a
-//! budget, 10,409 polygons, 216,694 leaves, 865,136 elements, VmHWM 42 MB,
-//! slowest scene 5.1 s (seed 493). Energy balance over the 500: median
+//! Session 9 build, seeds 0..500 at low (238 s on an idle 2-core
+//! machine; 362 s beside two fuzzers, same figures): 0 panics, 0 stage
+//! errors, none stopped at a budget, 10,409 polygons, 216,694 leaves,
+//! 865,136 elements, VmHWM 45 MB, slowest scene 4.2 s (seed 493). Energy balance over the 500: median
 //! 0.39 %, 90th percentile 1.12 %, 434 within 1 % (305 within 0.5 %),
 //! worst 3.9 % (seed 332); the 201 stacked ones alone: median 0.44 %,
 //! 165 within 1 %, worst 3.6 %. Before stacking, those 200 (lit on both
