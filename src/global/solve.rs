@@ -444,7 +444,6 @@ fn descend(
     // many levels down, got 8 % too little of a dark receiver's gather
     // (soak seed 30, against 2 M traced rays).
     let first = parts.len();
-    let mut direct = true;
     let mut weights_of_parts: Vec<f64> = Vec::new();
     let mut stack = vec![(link.source, 1.0f64, f64::NAN)];
     while let Some((s, share, own)) = stack.pop() {
@@ -501,8 +500,7 @@ fn descend(
         }
     }
     let total: f64 = weights_of_parts.iter().sum();
-    direct &= parts.len() - first > 1 && total > 0.0 && total.is_finite();
-    if direct {
+    if parts.len() - first > 1 && total > 0.0 && total.is_finite() {
         for (p, w) in parts[first..].iter_mut().zip(&weights_of_parts) {
             p.1 = w / total;
         }
