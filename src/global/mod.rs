@@ -450,10 +450,7 @@ pub fn global_pass_with_links(
         &emission,
         options.solve_fraction * bootstrap.value(),
         min_area,
-        solve::Descent {
-            tracer,
-            threshold: f64::INFINITY,
-        },
+        solve::Descent::never(tracer),
         options,
         control,
         &mut stats,
@@ -461,10 +458,11 @@ pub fn global_pass_with_links(
     let scale = ToleranceScale::of(&hierarchy, &emission).unwrap_or(bootstrap);
     let epsilon = tolerance * scale.value();
     let solve_threshold = options.solve_fraction * scale.value();
-    let descent = solve::Descent {
+    let descent = solve::Descent::new(
         tracer,
-        threshold: solve::SOURCE_DESCENT * epsilon,
-    };
+        solve::SOURCE_DESCENT * epsilon,
+        scene.emitted_power(),
+    );
     for _ in 0..options.max_iterations {
         control.check()?;
         let t0 = Instant::now();

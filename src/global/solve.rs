@@ -40,6 +40,20 @@
 //! whole-source averages and gathered 4 % less than traced rays (soak seed
 //! 30, 1.2 % of the scene's power).
 //!
+//! # Energy
+//!
+//! Thresholds on irradiance alone let large receivers keep coarse terms
+//! whose errors, each small, share a sign and add up over a scene (the
+//! parts of a source a receiver sees are the lit ones). So a term is also
+//! refined by the power it brings, the receiving leaf's area times its
+//! irradiance, against the scene's emitted power ([`ENERGY_DESCENT`]), and
+//! the terms that carry the most power get more rays and the adaptive rule
+//! for their shares ([`DESCENT_POWER`]). Over the soak's 500 random scenes
+//! at the low preset this took the scenes within 1 % of the traced energy
+//! balance from 434 to 498 (median error 0.39 % → 0.18 %), for 1.7× the
+//! soak's time and no measurable time on the gallery, whose leaves are
+//! small.
+//!
 //! The coefficients are built once per solve ([`leaf_rows`]); a sweep is then
 //! a sparse product (Jacobi: every leaf reads the previous sweep's source
 //! radiosities, so the order of polygons does not matter), followed by a
@@ -62,18 +76,97 @@ use crate::trace::Tracer;
 /// 1–5 %, for 0.1 s more on the gallery.
 pub const SOURCE_DESCENT: f64 = 0.01;
 
-/// Rays per child when a partially visible term descends.
+/// Rays per child when a partially visible term descends, at least.
 const DESCENT_RAYS: u32 = 8;
 
-/// Rays per leaf visibility estimate of an ancestor's partial link.
+/// Rays per child at most, for the terms that carry the most power.
+const MAX_DESCENT_RAYS: u32 = 128;
+
+/// The power (leaf area × c·share·B_max of the part's parent) at which a
+/// descending term gets more than [`DESCENT_RAYS`] rays per child, as a
+/// fraction of the emitted power. The error of a part's weight goes as
+/// 1/√rays, so rays grow as the square of the power above it: a term
+/// carrying 4× this fraction gets 16× the rays, and its noise, measured
+/// in the scene's power, stays that of a term at the fraction.
+const DESCENT_POWER: f64 = 1e-3;
+
+/// Rays per leaf visibility estimate of an ancestor's partial link, at
+/// least.
 const LEAF_RAYS: u32 = 32;
+
+/// Rays per leaf visibility estimate at most. A floor left as one 3.5 m²
+/// leaf, half in a box's shadow, gathered 16 % too much of a lamp's light
+/// through its 32 rays (soak seed 55: 1 % of the emitted power).
+const MAX_LEAF_RAYS: u32 = 1024;
+
+/// A row term is also split when the power it could misplace, the
+/// receiving leaf's area × c·(B_max − B_min), exceeds this fraction of
+/// the emitted power. The irradiance threshold alone let many small
+/// terms keep whole-source averages on large receivers, and their errors
+/// share a sign: the parts of a source a receiver sees are the lit ones
+/// (a rug half under a wall, seen through the room by the far wall), so
+/// seed after seed of the soak gathered 1–1.3 % too little.
+const ENERGY_DESCENT: f64 = 1e-5;
 
 /// How rows descend non-uniform sources.
 #[derive(Clone, Copy)]
 pub(crate) struct Descent<'a> {
     pub tracer: &'a Tracer,
-    /// Absolute threshold on ρ·c·(B_max − B_min); infinite: never descend.
-    pub threshold: f64,
+    /// Absolute threshold on c·(B_max − B_min); infinite: never descend.
+    threshold: f64,
+    /// Absolute threshold on the power a term could misplace
+    /// ([`ENERGY_DESCENT`] of the emitted power); infinite: never descend.
+    power_threshold: f64,
+    /// The power above which a term gets more than [`DESCENT_RAYS`] rays
+    /// per child ([`DESCENT_POWER`] of the emitted power).
+    rays_power: f64,
+}
+
+impl<'a> Descent<'a> {
+    /// Descends terms above `threshold` (an irradiance) and terms that
+    /// carry enough of `emitted_power` (the scene's, largest channel).
+    pub fn new(tracer: &'a Tracer, threshold: f64, emitted_power: f64) -> Descent<'a> {
+        Descent {
+            tracer,
+            threshold,
+            power_threshold: ENERGY_DESCENT * emitted_power,
+            rays_power: DESCENT_POWER * emitted_power,
+        }
+    }
+
+    /// Never descends: every term gathers its source's average.
+    pub fn never(tracer: &'a Tracer) -> Descent<'a> {
+        Descent {
+            tracer,
+            threshold: f64::INFINITY,
+            power_threshold: f64::INFINITY,
+            rays_power: f64::INFINITY,
+        }
+    }
+
+    /// Whether a term of irradiance `irradiance` on a leaf of area `area`
+    /// matters enough to be refined.
+    fn exceeds(&self, irradiance: f64, area: f64) -> bool {
+        irradiance > self.threshold || area * irradiance > self.power_threshold
+    }
+
+    /// Whether a term bringing `power` to the receiving leaf carries
+    /// enough of the emitted power for more rays and finer quadrature.
+    fn significant(&self, power: f64) -> bool {
+        self.rays_power > 0.0 && power > self.rays_power
+    }
+
+    /// Rays for an estimate of a term bringing `power` to the receiving
+    /// leaf: `base`, times the square of the power above the significance
+    /// threshold, up to `max`.
+    fn rays_for(&self, power: f64, base: u32, max: u32) -> u32 {
+        if !self.significant(power) {
+            return base;
+        }
+        let ratio = power / self.rays_power;
+        let rays = f64::from(base) * ratio * ratio;
+        rays.min(f64::from(max)) as u32
+    }
 }
 
 /// Whether a vertex of `points` lies on (or behind) the plane through
@@ -271,6 +364,7 @@ fn fill_parts(
             polygon: tree.polygon,
             node: i,
         },
+        area: tree.nodes[i as usize].area,
         outline,
         centre: centroid3(outline),
         normal: tree.frame.n,
@@ -311,6 +405,7 @@ fn fill_terms(tree: &Tree, row: &mut LeafRow) {
 /// The receiving leaf a row is built for.
 struct ReceiverLeaf<'a> {
     node: NodeRef,
+    area: f64,
     outline: &'a [DVec3],
     centre: DVec3,
     normal: DVec3,
@@ -374,11 +469,21 @@ fn mean_factor(
 /// The leaf's mean point form factor to a part of a source, as cheaply as
 /// a share needs it: only ratios of two are used, so the centroid rule
 /// from four radii away and the degree-2 rule nearer (the graded rule of
-/// [`mean_factor`] next to shared edges made descending rows six times
-/// slower for a few tenths of a per cent).
-fn share_factor(leaf: &ReceiverLeaf<'_>, source: &[DVec3], source_normal: DVec3) -> f64 {
+/// [`mean_factor`] everywhere made descending rows six times slower for a
+/// few tenths of a per cent). A term carrying a significant part of the
+/// emitted power (`accurate`) gets the adaptive rule when near: over a wall
+/// left as one 10 m² leaf the degree-2 rule favoured a box top's lit half,
+/// and the wall gathered 19 % too much from it (soak seed 55).
+fn share_factor(
+    leaf: &ReceiverLeaf<'_>,
+    source: &[DVec3],
+    source_normal: DVec3,
+    accurate: bool,
+) -> f64 {
     if separated_by(leaf.outline, leaf.centre, source, 4.0) {
         point_polygon(leaf.centre, leaf.normal, source, source_normal)
+    } else if accurate {
+        node_to_node(leaf.outline, leaf.normal, source, source_normal).f
     } else {
         polygon_mean(leaf.outline, leaf.normal, |x| {
             point_polygon(x, leaf.normal, source, source_normal)
@@ -388,7 +493,8 @@ fn share_factor(leaf: &ReceiverLeaf<'_>, source: &[DVec3], source_normal: DVec3)
 
 /// The visibility of `link`'s source from the leaf itself, when the link
 /// is partial, held by an ancestor, and carries enough light for the
-/// difference to matter (ρ·f·B_max above the descent threshold).
+/// difference to matter (f·B_max above the descent thresholds, see
+/// [`Descent::exceeds`]), with more rays the more power it carries.
 ///
 /// A link's V is the average over its receiver node; a leaf of that node
 /// can see much more or much less (the footprint of a box on a floor sees
@@ -405,7 +511,7 @@ fn leaf_visibility(
         return None;
     }
     let view = snapshot.view(link.source);
-    if f * view.b_max.max_channel() <= descent.threshold {
+    if !descent.exceeds(f * view.b_max.max_channel(), leaf.area) {
         return None;
     }
     let seed = seed_from(&[
@@ -420,7 +526,11 @@ fn leaf_visibility(
         link.source.polygon,
         &view.outline,
         snapshot.normals[link.source.polygon],
-        LEAF_RAYS,
+        descent.rays_for(
+            leaf.area * f * view.b_max.max_channel(),
+            LEAF_RAYS,
+            MAX_LEAF_RAYS,
+        ),
         seed,
     ))
 }
@@ -450,13 +560,16 @@ fn descend(
         let view = snapshot.view(s);
         let spread = (view.b_max - view.b_min).max_channel();
         let children = match view.children {
-            Some(ch) if c * share * spread > descent.threshold => ch,
+            Some(ch) if descent.exceeds(c * share * spread, leaf.area) => ch,
             _ => {
                 parts.push((s, share));
                 weights_of_parts.push(own);
                 continue;
             }
         };
+        let power = leaf.area * c * share * view.b_max.max_channel();
+        let rays = descent.rays_for(power, DESCENT_RAYS, MAX_DESCENT_RAYS);
+        let accurate = descent.significant(power);
         let weights = children.map(|child| {
             let cref = NodeRef {
                 polygon: s.polygon,
@@ -466,7 +579,7 @@ fn descend(
             // The leaf's mean factor, not its centre's: a large leaf (a
             // ceiling left whole) sees a source's parts quite differently
             // from its centre (random rooms: +16 % on such a ceiling).
-            let mut w = share_factor(leaf, outline, sn);
+            let mut w = share_factor(leaf, outline, sn, accurate);
             if w > 0.0 && link.visibility == Visibility::Partial {
                 let seed = seed_from(&[
                     leaf.node.polygon as u64,
@@ -474,14 +587,7 @@ fn descend(
                     cref.polygon as u64,
                     u64::from(cref.node),
                 ]);
-                w *= leaf.seen_fraction(
-                    descent.tracer,
-                    cref.polygon,
-                    outline,
-                    sn,
-                    DESCENT_RAYS,
-                    seed,
-                );
+                w *= leaf.seen_fraction(descent.tracer, cref.polygon, outline, sn, rays, seed);
             }
             (cref, w.max(0.0))
         });

@@ -18,6 +18,17 @@
 //! do: the later lies on the earlier) and held to 1 % like the others;
 //! they are also summarised apart.
 //!
+//! Session 10 build, seeds 0..500 at low (401 s on a 2-core machine):
+//! 0 panics, 0 stage errors, none stopped at a budget, 10,409 polygons,
+//! 216,733 leaves, 865,170 elements, VmHWM 37 MB, slowest scene 5.6 s
+//! (seed 210). Energy balance: median 0.18 %, 90th percentile 0.52 %,
+//! 498 of 500 within 1 % (444 within 0.5 %), worst 3.5 % (seed 484). The
+//! change since session 9 is the gather's energy criterion
+//! (`global::solve`, "Energy": terms refined by the power they bring, more
+//! rays and the adaptive rule for the ones carrying the most). The two
+//! misses are contact leaks: a box's bottom lying on the floor gathers a
+//! tilted lamp's light from below the floor (seeds 484 and 420).
+//!
 //! Session 9 build, seeds 0..500 at low (238 s on an idle 2-core
 //! machine; 362 s beside two fuzzers, same figures): 0 panics, 0 stage
 //! errors, none stopped at a budget, 10,409 polygons, 216,694 leaves,
@@ -30,14 +41,15 @@
 //! medium before stacking (one thread): 49 of the 52 without z-fighting
 //! within 1 %, median 0.46 %, worst 1.5 % (seed 7), VmHWM 182 MB.
 //!
-//! The misses have both signs (about two deficits to one surplus) and sit
+//! The session-9 misses had both signs (about two deficits to one surplus) and sat
 //! on receivers left as one large leaf at the low preset: seed 332's
-//! floor (8 m², one leaf) gathers 9 % too much indirect light, most of it
+//! floor (8 m², one leaf) gathered 9 % too much indirect light, most of it
 //! from a wall's hot spot, and 64 descent rays per part instead of 8
-//! (`solve::DESCENT_RAYS`) bring it within 1 % — the noise of the few rays
+//! brought it within 1 % — the noise of the few rays
 //! that weight a non-uniform source's parts, which does not average out
 //! over one leaf. 64 rays everywhere cost 2.8× the soak's time (49 of 52
-//! within 1 % at low on seeds 0..80).
+//! within 1 % at low on seeds 0..80); rays by the power a term brings
+//! (session 10) cost a fraction of that.
 //!
 //! Session 7, seeds 0..80: low 44 s, 42 of 52 within 1 %, median 0.52 %,
 //! worst 2.0 %; medium 45 of 52, median 0.61 %, worst 2.2 %.
