@@ -458,11 +458,8 @@ pub fn global_pass_with_links(
     let scale = ToleranceScale::of(&hierarchy, &emission).unwrap_or(bootstrap);
     let epsilon = tolerance * scale.value();
     let solve_threshold = options.solve_fraction * scale.value();
-    let descent = solve::Descent::new(
-        tracer,
-        solve::SOURCE_DESCENT * epsilon,
-        scene.emitted_power(),
-    );
+    let emitted = scene.emitted_power();
+    let descent = solve::Descent::new(tracer, solve::SOURCE_DESCENT * epsilon, emitted);
     for _ in 0..options.max_iterations {
         control.check()?;
         let t0 = Instant::now();
@@ -506,7 +503,7 @@ pub fn global_pass_with_links(
         &reflectance,
         Significance {
             radiosity: 0.05 * epsilon,
-            emitted: scene.emitted_power(),
+            emitted,
         },
         options.final_visibility_rays,
         min_area,

@@ -511,7 +511,8 @@ fn leaf_visibility(
         return None;
     }
     let view = snapshot.view(link.source);
-    if !descent.exceeds(f * view.b_max.max_channel(), leaf.area) {
+    let irradiance = f * view.b_max.max_channel();
+    if !descent.exceeds(irradiance, leaf.area) {
         return None;
     }
     let seed = seed_from(&[
@@ -526,11 +527,7 @@ fn leaf_visibility(
         link.source.polygon,
         &view.outline,
         snapshot.normals[link.source.polygon],
-        descent.rays_for(
-            leaf.area * f * view.b_max.max_channel(),
-            LEAF_RAYS,
-            MAX_LEAF_RAYS,
-        ),
+        descent.rays_for(leaf.area * irradiance, LEAF_RAYS, MAX_LEAF_RAYS),
         seed,
     ))
 }
