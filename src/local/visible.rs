@@ -20,7 +20,7 @@
 //! and is exact up to double rounding.
 
 use crate::formfactor::{point_polygon, point_polygon_signed_contour};
-use crate::geom::{DVec2, DVec3};
+use crate::geom::{DVec2, DVec3, newell_normal};
 use crate::scene::Polygon;
 
 /// The two form factors method C needs from one point to one source.
@@ -60,6 +60,37 @@ impl VisibleFormFactor {
 /// contour sums.
 const SLIVER: f64 = 1e-14;
 
+/// Whether `occluder` (vertices counter-clockwise about its front) lies in
+/// contact with `x`, face to face with the side `toward` is on: `x` in its
+/// plane and inside it, and `toward` behind its front. Every ray from `x`
+/// to that side then crosses it at once, as a box's bottom lying on the
+/// floor hides everything beneath the floor (the tracer's rule for
+/// occlusion segments, `trace::prim::Span`).
+fn in_contact(x: DVec3, toward: DVec3, occluder: &[DVec3]) -> bool {
+    if occluder.len() < 3 {
+        return false;
+    }
+    let normal = newell_normal(occluder);
+    let len = normal.length();
+    if !(len > 0.0 && len.is_finite()) {
+        return false;
+    }
+    let normal = normal / len;
+    let reach = (toward - x).length();
+    let tol = 1e-9 * reach;
+    if (x - occluder[0]).dot(normal).abs() > tol || (toward - x).dot(normal) >= 0.0 {
+        return false;
+    }
+    let k = occluder.len();
+    (0..k).all(|i| {
+        let (a, b) = (occluder[i], occluder[(i + 1) % k]);
+        let edge = b - a;
+        let inward = normal.cross(edge);
+        let el = inward.length();
+        el == 0.0 || inward.dot(x - a) / el >= -tol
+    })
+}
+
 /// Form factor from the point `x` (unit normal `n`) to the part of `source`
 /// visible from `x`, given candidate occluders (convex planar polygons in
 /// world space, any orientation — e.g. the vertices of the polygons that
@@ -85,6 +116,13 @@ pub fn visible_form_factor(
     };
     if unoccluded <= 0.0 || occluders.is_empty() {
         return none;
+    }
+    if occluders.iter().any(|o| in_contact(x, source.centroid, o)) {
+        return VisibleFormFactor {
+            unoccluded,
+            visible: 0.0,
+            blocking: 1,
+        };
     }
     let frame = &source.frame;
     let dx = frame.height(x);

@@ -24,7 +24,7 @@ use rayon::prelude::*;
 use crate::geom::{Aabb, DVec3};
 use crate::scene::{PolygonId, Scene};
 use bvh::Bvh;
-use prim::{DUMMY, PrimSet};
+use prim::{DUMMY, PrimSet, Span};
 use shaft::Shaft;
 
 /// The nearest intersection along a ray.
@@ -56,6 +56,26 @@ const REL_EPS: f64 = 1e-9;
 /// a polygon edge and still count: closes cracks between polygons sharing an
 /// edge without visibly growing any polygon.
 const REL_EDGE_EPS: f64 = 1e-12;
+
+/// The span of a ray query: (eps, t_max), without contact.
+fn ray_span(eps: f64, t_max: f64) -> Span {
+    Span {
+        lo: eps,
+        hi: t_max,
+        contact: false,
+        target: false,
+    }
+}
+
+/// The span of a segment query: (eps, 1 − eps), with contact at both ends.
+fn segment_span(eps: f64) -> Span {
+    Span {
+        lo: eps,
+        hi: 1.0 - eps,
+        contact: true,
+        target: true,
+    }
+}
 
 /// Ray, segment, shaft and box queries over a scene's polygons.
 ///
@@ -163,7 +183,17 @@ impl Tracer {
     }
 
     /// The closest polygon hit by `origin + t·dir` with `t` in (ε, t_max),
-    /// skipping the polygons in `ignore`. Ties in `t` go to the lower id.
+    /// skipping the polygons in `ignore`. Ties in `t` go to the lower id,
+    /// except that a polygon met from behind within ε of a front hit comes
+    /// first: of two polygons face to face at zero distance (a box's bottom
+    /// on the floor) a ray meets the back of the one on its side, not,
+    /// by roundoff or by id, the front of the one beyond it.
+    ///
+    /// Unlike [`Tracer::occluded`], a polygon in contact with the origin
+    /// does not count: light leaving a floor where a box stands on it then
+    /// meets the box's inside (back faces), where the solver, too, delivers
+    /// it to no one; counted on the box's bottom, it would arrive where the
+    /// coplanar form factor says nothing can.
     pub fn closest_hit(
         &self,
         origin: DVec3,
@@ -172,24 +202,59 @@ impl Tracer {
         ignore: &[PolygonId],
     ) -> Option<Hit> {
         let bvh = self.bvh.as_ref()?;
-        let t_min = REL_EPS * self.size / dir.length().max(f64::MIN_POSITIVE);
-        let r = bvh.ray(origin, dir, t_min, t_max)?;
+        let span = ray_span(
+            REL_EPS * self.size / dir.length().max(f64::MIN_POSITIVE),
+            t_max,
+        );
+        let (lo, hi) = span.range();
+        let r = bvh.ray(origin, dir, lo, hi)?;
         let mut best: Option<(f64, u32)> = None;
+        let mut best_k = 0usize;
         let mut hit = obvhs::ray::RayHit::none();
         bvh.tree.ray_traverse(r.ray, &mut hit, |_, k| {
             let id = self.set.prims[k].id;
             if id == DUMMY || ignore.contains(&(id as usize)) {
                 return f32::INFINITY;
             }
-            match self.set.intersect(k, origin, dir, t_min, t_max) {
+            match self.set.intersect(k, origin, dir, &span) {
                 Some(t) if best.is_none_or(|b| (t, id) < b) => {
                     best = Some((t, id));
+                    best_k = k;
                     r.to_f32(t)
                 }
                 _ => f32::INFINITY,
             }
         });
-        best.map(|(t, id)| Hit {
+        let (mut t, mut id) = best?;
+        if dir.dot(self.set.prims[best_k].n) < 0.0 {
+            let tol = span.lo;
+            let near = Span {
+                lo: t - tol,
+                hi: t + tol,
+                contact: false,
+                target: false,
+            };
+            if let Some(r) = bvh.ray(origin, dir, near.lo, near.hi) {
+                let mut back: Option<(u32, f64)> = None;
+                let mut hit = obvhs::ray::RayHit::none();
+                bvh.tree.ray_traverse(r.ray, &mut hit, |_, k| {
+                    let p = &self.set.prims[k];
+                    if p.id == DUMMY || ignore.contains(&(p.id as usize)) || dir.dot(p.n) <= 0.0 {
+                        return f32::INFINITY;
+                    }
+                    if let Some(tb) = self.set.intersect(k, origin, dir, &near)
+                        && back.is_none_or(|b| p.id < b.0)
+                    {
+                        back = Some((p.id, tb));
+                    }
+                    f32::INFINITY
+                });
+                if let Some((bid, tb)) = back {
+                    (t, id) = (tb, bid);
+                }
+            }
+        }
+        Some(Hit {
             polygon: id as usize,
             t,
             point: origin + dir * t,
@@ -211,14 +276,17 @@ impl Tracer {
     }
 
     /// True when some polygon not in `ignore` blocks the open segment a → b
-    /// (its two ends excluded by a relative epsilon).
+    /// (its two ends excluded by a relative epsilon), or lies in contact with
+    /// an end on the segment's side (see `prim::Span`; the answer is the
+    /// same for b → a).
     pub fn occluded(&self, a: DVec3, b: DVec3, ignore: &[PolygonId]) -> bool {
         let Some(bvh) = self.bvh.as_ref() else {
             return false;
         };
         let d = b - a;
-        let eps = REL_EPS * self.size / d.length().max(f64::MIN_POSITIVE);
-        let Some(r) = bvh.ray(a, d, eps, 1.0 - eps) else {
+        let span = segment_span(REL_EPS * self.size / d.length().max(f64::MIN_POSITIVE));
+        let (lo, hi) = span.range();
+        let Some(r) = bvh.ray(a, d, lo, hi) else {
             return false;
         };
         !bvh.tree.ray_traverse_miss(r.ray, |_, k| {
@@ -226,7 +294,7 @@ impl Tracer {
             if id == DUMMY || ignore.contains(&(id as usize)) {
                 return f32::INFINITY;
             }
-            match self.set.intersect(k, a, d, eps, 1.0 - eps) {
+            match self.set.intersect(k, a, d, &span) {
                 Some(_) => 0.0,
                 None => f32::INFINITY,
             }

@@ -31,6 +31,58 @@ pub(crate) struct Edge {
     pub c: f64,
 }
 
+/// The ray parameters a test accepts: the open interval (lo, hi), plus,
+/// when `contact` is set, the parameters within `lo` of either end on a
+/// polygon the ray enters through its front (origin end) or leaves through
+/// its back (target end, a segment's, at `hi + lo`). Occlusion segments
+/// use it; closest hits do not (see `Tracer::closest_hit`).
+///
+/// A polygon lying face to face on another at zero distance (a box's
+/// bottom on the floor) has every ray leaving it cross the other at t ≈ 0,
+/// below any positive tolerance: without the contact ends it saw through
+/// the floor whatever lay beneath, a lamp poking through it included (soak
+/// seeds 420 and 484). The side rule keeps rays leaving a polygon through
+/// a coplanar neighbour's front side (tiles of one floor, a cover left
+/// coincident) unblocked, and makes a segment's answer the same in both
+/// directions.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Span {
+    pub lo: f64,
+    pub hi: f64,
+    /// Whether hits at the ends count as above.
+    pub contact: bool,
+    /// Whether the target end is a point (a segment's) rather than open.
+    pub target: bool,
+}
+
+impl Span {
+    /// Whether parameter `t`, where the ray meets a plane with
+    /// `denom` = dir · normal, is in the span.
+    #[inline]
+    pub fn accepts(&self, t: f64, denom: f64) -> bool {
+        if t > self.lo && t < self.hi {
+            return true;
+        }
+        if !self.contact {
+            return false;
+        }
+        let at_origin = t > -self.lo && t <= self.lo && denom < 0.0;
+        let at_target = self.target && t >= self.hi && t < self.hi + 2.0 * self.lo && denom > 0.0;
+        at_origin || at_target
+    }
+
+    /// The parameter range the candidate search must cover.
+    pub fn range(&self) -> (f64, f64) {
+        if !self.contact {
+            (self.lo, self.hi)
+        } else if self.target {
+            (-self.lo, self.hi + 2.0 * self.lo)
+        } else {
+            (-self.lo, self.hi)
+        }
+    }
+}
+
 /// Prepared polygons plus their edge planes.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct PrimSet {
@@ -79,16 +131,9 @@ impl PrimSet {
     }
 
     /// Two-sided intersection parameter of `origin + t·dir` with primitive
-    /// `k`, for `t` in the open interval (t_min, t_max).
+    /// `k`, for `t` in `span` (see [`Span`]).
     #[inline]
-    pub fn intersect(
-        &self,
-        k: usize,
-        origin: DVec3,
-        dir: DVec3,
-        t_min: f64,
-        t_max: f64,
-    ) -> Option<f64> {
+    pub fn intersect(&self, k: usize, origin: DVec3, dir: DVec3, span: &Span) -> Option<f64> {
         let p = &self.prims[k];
         if p.edge_count == 0 {
             return None;
@@ -99,7 +144,7 @@ impl PrimSet {
         }
         // Same formula as `Frame::height`, so t does not depend on layout.
         let t = -(origin - p.origin).dot(p.n) / denom;
-        if !(t > t_min && t < t_max) {
+        if !span.accepts(t, denom) {
             return None;
         }
         let x = origin + dir * t;

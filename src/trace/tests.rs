@@ -17,32 +17,58 @@ mod oracle {
         t_max: f64,
         ignore: &[PolygonId],
     ) -> Option<(f64, usize)> {
-        let t_min = REL_EPS * tr.size / dir.length().max(f64::MIN_POSITIVE);
-        let mut best: Option<(f64, u32)> = None;
+        let span = ray_span(
+            REL_EPS * tr.size / dir.length().max(f64::MIN_POSITIVE),
+            t_max,
+        );
+        let mut best: Option<(f64, u32, usize)> = None;
         for k in 0..tr.set.prims.len() {
             let id = tr.set.prims[k].id;
             if id == DUMMY || ignore.contains(&(id as usize)) {
                 continue;
             }
-            if let Some(t) = tr.set.intersect(k, origin, dir, t_min, t_max)
-                && best.is_none_or(|b| (t, id) < b)
+            if let Some(t) = tr.set.intersect(k, origin, dir, &span)
+                && best.is_none_or(|b| (t, id) < (b.0, b.1))
             {
-                best = Some((t, id));
+                best = Some((t, id, k));
             }
         }
-        best.map(|(t, id)| (t, id as usize))
+        let (t, id, k) = best?;
+        if dir.dot(tr.set.prims[k].n) < 0.0 {
+            let near = prim::Span {
+                lo: t - span.lo,
+                hi: t + span.lo,
+                contact: false,
+                target: false,
+            };
+            let back = (0..tr.set.prims.len())
+                .filter(|&j| {
+                    let p = &tr.set.prims[j];
+                    p.id != DUMMY && !ignore.contains(&(p.id as usize)) && dir.dot(p.n) > 0.0
+                })
+                .filter_map(|j| {
+                    tr.set
+                        .intersect(j, origin, dir, &near)
+                        .map(|tb| (tr.set.prims[j].id, tb))
+                })
+                .min_by_key(|b| b.0);
+            if let Some((bid, tb)) = back {
+                return Some((tb, bid as usize));
+            }
+        }
+        Some((t, id as usize))
     }
 
     /// Every polygon the open segment a → b meets.
     pub fn blockers(tr: &Tracer, a: DVec3, b: DVec3, ignore: &[PolygonId]) -> Vec<usize> {
         let d = b - a;
-        let eps = REL_EPS * tr.size / d.length().max(f64::MIN_POSITIVE);
+        let span = segment_span(REL_EPS * tr.size / d.length().max(f64::MIN_POSITIVE));
         let mut out: Vec<usize> = (0..tr.set.prims.len())
             .filter(|&k| {
                 let id = tr.set.prims[k].id;
                 id != DUMMY
                     && !ignore.contains(&(id as usize))
-                    && tr.set.intersect(k, a, d, eps, 1.0 - eps).is_some()
+                    && tr.set.intersect(k, a, d, &span).is_some()
             })
             .map(|k| tr.set.prims[k].id as usize)
             .collect();
@@ -216,7 +242,13 @@ fn prim_test_matches_frame_and_outline() {
             let x = p.frame.to_local(o + d * t);
             let inside = p.outline.contains(x, 1e-9);
             let outside = !p.outline.contains(x, -1e-9);
-            let got = tr.set.intersect(k, o, d, f64::NEG_INFINITY, f64::INFINITY);
+            let all = prim::Span {
+                lo: f64::NEG_INFINITY,
+                hi: f64::INFINITY,
+                contact: false,
+                target: false,
+            };
+            let got = tr.set.intersect(k, o, d, &all);
             if inside {
                 assert_eq!(got, Some(t));
             } else if outside {
@@ -248,4 +280,76 @@ fn negative_zero_directions_hit() {
         );
         assert!(h.is_some());
     }
+}
+
+#[test]
+fn polygons_face_to_face_in_contact_block_each_other() {
+    // A floor (id 0, facing up), a box's bottom lying on it (id 1, facing
+    // down), a lamp beneath the floor facing up (id 2) and a same-facing
+    // cover left coincident with the floor (id 3).
+    let mut s = Scene::new();
+    let floor = s
+        .add_quad(
+            v(-5.0, 0.0, -5.0),
+            v(0.0, 0.0, 10.0),
+            v(10.0, 0.0, 0.0),
+            grey(),
+        )
+        .unwrap();
+    let bottom = s
+        .add_quad(v(0.0, 0.0, 0.0), v(1.0, 0.0, 0.0), v(0.0, 0.0, 1.0), grey())
+        .unwrap();
+    let lamp = s
+        .add_quad(
+            v(0.0, -1.0, 0.0),
+            v(0.0, 0.0, 1.0),
+            v(1.0, 0.0, 0.0),
+            grey(),
+        )
+        .unwrap();
+    let cover = s
+        .add_quad(v(2.0, 0.0, 2.0), v(0.0, 0.0, 1.0), v(1.0, 0.0, 0.0), grey())
+        .unwrap();
+    let tr = Tracer::new(&s);
+    let on_bottom = v(0.5, 0.0, 0.5);
+    let on_lamp = v(0.4, -1.0, 0.6);
+    // The bottom's rays go through the floor it lies on, both ways.
+    assert!(tr.occluded(on_bottom, on_lamp, &[bottom, lamp]));
+    assert!(tr.occluded(on_lamp, on_bottom, &[bottom, lamp]));
+    // The floor under the bottom sees nothing above through it...
+    let above = v(0.5, 2.0, 0.5);
+    assert!(tr.occluded(on_bottom, above, &[floor]));
+    assert!(tr.occluded(above, on_bottom, &[floor]));
+    // ... but the floor elsewhere does, and the bottom's back is no
+    // obstacle to what lies above it.
+    assert!(!tr.occluded(v(3.0, 0.0, -3.0), above, &[floor]));
+    assert!(!tr.occluded(v(0.5, 1e-3, 0.5), above, &[]));
+    // A same-facing coplanar cover does not hide the floor's front side.
+    let on_cover = v(2.5, 0.0, 2.5);
+    assert!(!tr.occluded(on_cover, v(2.5, 2.0, 2.5), &[floor]));
+    assert!(!tr.occluded(on_cover, v(2.5, 2.0, 2.5), &[cover]));
+    // From inside the box a ray down meets the bottom's back, not the
+    // floor's front beyond it (the floor has the lower id); from below,
+    // the floor's back.
+    let down = tr.closest_hit(v(0.5, 0.5, 0.5), -DVec3::Y, f64::INFINITY, &[]);
+    assert_eq!(down.map(|h| h.polygon), Some(bottom));
+    assert_eq!(
+        oracle::closest_hit(&tr, v(0.5, 0.5, 0.5), -DVec3::Y, f64::INFINITY, &[]).map(|h| h.1),
+        Some(bottom)
+    );
+    let up = tr.closest_hit(v(0.5, -0.5, 0.5), DVec3::Y, f64::INFINITY, &[]);
+    assert_eq!(up.map(|h| h.polygon), Some(floor));
+    // Without the floor the bottom sees the lamp.
+    let mut open = Scene::new();
+    open.add_quad(v(0.0, 0.0, 0.0), v(1.0, 0.0, 0.0), v(0.0, 0.0, 1.0), grey())
+        .unwrap();
+    open.add_quad(
+        v(0.0, -1.0, 0.0),
+        v(0.0, 0.0, 1.0),
+        v(1.0, 0.0, 0.0),
+        grey(),
+    )
+    .unwrap();
+    let tr = Tracer::new(&open);
+    assert!(!tr.occluded(on_bottom, on_lamp, &[0, 1]));
 }

@@ -194,12 +194,13 @@ fn a_coincident_polygon_lies_on_the_earlier_one() {
             )
             .unwrap()
         });
-        // Same plane, facing down (its back to the lamp).
+        // Same plane, facing down (its back to the lamp), beside the quad:
+        // it lies face down on the floor, as a box's bottom does.
         let flipped = s
             .add_quad(
-                DVec3::new(0.2, 0.0, 0.2),
-                DVec3::new(1.0, 0.0, 0.0),
-                DVec3::new(0.0, 0.0, 1.0),
+                DVec3::new(1.3, 0.0, 0.05),
+                DVec3::new(0.6, 0.0, 0.0),
+                DVec3::new(0.0, 0.0, 0.4),
                 grey(0.5),
             )
             .unwrap();
@@ -225,9 +226,25 @@ fn a_coincident_polygon_lies_on_the_earlier_one() {
             "quad {bs}, floor without it {alone} at {x}"
         );
         assert!(bf < 1e-3 * alone, "floor under the quad {bf} at {x}");
-        assert_eq!(r.local.radiosity(flipped, x), Some(Spectrum::ZERO));
     }
     assert_eq!(r.global.average_radiosity(flipped), Some(Spectrum::ZERO));
+    // The floor beneath the face-down quad sees nothing through it, in
+    // both passes, while the floor beside it is lit (the global pass's
+    // leaf there also covers some floor beside the quad; without the
+    // contact rule both read about `lit`).
+    let (under, beside) = (DVec3::new(1.6, 0.0, 0.25), DVec3::new(1.6, 0.0, 0.6));
+    assert_eq!(r.local.radiosity(flipped, under), Some(Spectrum::ZERO));
+    let lit = r0.local.radiosity(f0, beside).unwrap()[0];
+    assert!(lit > 0.05, "floor beside the face-down quad {lit}");
+    for (what, b, bound) in [
+        ("local", r0.local.radiosity(f0, under).unwrap()[0], 0.02),
+        ("global", r0.global.radiosity(f0, under).unwrap()[0], 0.3),
+    ] {
+        assert!(
+            b < bound * lit,
+            "{what}: floor under the face-down quad {b}, beside it {lit}"
+        );
+    }
     assert!(r.global.average_radiosity(l).unwrap()[0] >= 10.0);
     // The image's centre looks at the quad's middle: lit, as without it.
     let (w, h) = (r.image.width(), r.image.height());
