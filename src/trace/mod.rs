@@ -92,6 +92,10 @@ pub struct Tracer {
     /// Per polygon id: range of its vertices in `verts`.
     vert_ranges: Vec<(u32, u32)>,
     verts: Vec<DVec3>,
+    /// Per polygon id: whether some polygon lies in its plane facing the
+    /// other way with an overlapping box, i.e. whether a closest hit on it
+    /// may be a contact (see [`Tracer::closest_hit`]).
+    in_contact: Vec<bool>,
     /// Scene size (bounding-box diagonal) for relative epsilons.
     size: f64,
 }
@@ -122,6 +126,7 @@ impl Tracer {
                 bounds,
                 vert_ranges,
                 verts,
+                in_contact: Vec::new(),
                 size,
             };
         }
@@ -138,14 +143,30 @@ impl Tracer {
                 None => set.push_dummy(),
             }
         }
-        Tracer {
+        let mut tracer = Tracer {
             set,
             bvh: Some(bvh),
             bounds,
             vert_ranges,
             verts,
+            in_contact: vec![false; n],
             size,
+        };
+        let eps = REL_EPS * size;
+        for (i, p) in scene.polygons.iter().enumerate() {
+            let (ni, oi) = (p.frame.n, p.frame.origin);
+            for j in tracer.query_aabb(&tracer.bounds[i]) {
+                let q = &scene.polygons[j];
+                if j > i
+                    && ni.dot(q.frame.n) < -1.0 + 1e-9
+                    && q.vertices.iter().all(|&v| (v - oi).dot(ni).abs() <= eps)
+                {
+                    tracer.in_contact[i] = true;
+                    tracer.in_contact[j] = true;
+                }
+            }
         }
+        tracer
     }
 
     /// Number of polygons indexed.
@@ -187,7 +208,8 @@ impl Tracer {
     /// except that a polygon met from behind within ε of a front hit comes
     /// first: of two polygons face to face at zero distance (a box's bottom
     /// on the floor) a ray meets the back of the one on its side, not,
-    /// by roundoff or by id, the front of the one beyond it.
+    /// by roundoff or by id, the front of the one beyond it. Only polygons
+    /// with a coplanar, opposite-facing neighbour pay for that second look.
     ///
     /// Unlike [`Tracer::occluded`], a polygon in contact with the origin
     /// does not count: light leaving a floor where a box stands on it then
@@ -226,7 +248,7 @@ impl Tracer {
             }
         });
         let (mut t, mut id) = best?;
-        if dir.dot(self.set.prims[best_k].n) < 0.0 {
+        if self.in_contact[id as usize] && dir.dot(self.set.prims[best_k].n) < 0.0 {
             let tol = span.lo;
             let near = Span {
                 lo: t - tol,

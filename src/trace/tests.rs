@@ -34,7 +34,7 @@ mod oracle {
             }
         }
         let (t, id, k) = best?;
-        if dir.dot(tr.set.prims[k].n) < 0.0 {
+        if tr.in_contact[id as usize] && dir.dot(tr.set.prims[k].n) < 0.0 {
             let near = prim::Span {
                 lo: t - span.lo,
                 hi: t + span.lo,
