@@ -79,8 +79,12 @@ pub const SOURCE_DESCENT: f64 = 0.01;
 /// Rays per child when a partially visible term descends, at least.
 const DESCENT_RAYS: u32 = 8;
 
-/// Rays per child at most, for the terms that carry the most power.
-const MAX_DESCENT_RAYS: u32 = 128;
+/// Rays per child at most, for the terms that carry the most power. At
+/// 128 a floor left as one 8 m² leaf gathered 4 % too much of the light of
+/// the wall beside it, 80 leaves, its term 15 % of the emitted power (soak
+/// seed 332: 1.06 % over in all; at 1024, 0.5 % on that term, and no
+/// measurable time over seeds 0..80).
+const MAX_DESCENT_RAYS: u32 = 1024;
 
 /// The power (leaf area × c·share·B_max of the part's parent) at which a
 /// descending term gets more than [`DESCENT_RAYS`] rays per child, as a

@@ -36,6 +36,11 @@ pub struct Hit {
     pub t: f64,
     /// World-space hit point.
     pub point: DVec3,
+    /// Whether the ray left its origin straight into this polygon's front,
+    /// the origin lying on it (t ≈ 0): a ray from the floor where a box's
+    /// bottom lies on it. No form factor reaches such a hit (the two are
+    /// coplanar), so light there is absorbed without being gathered.
+    pub contact: bool,
 }
 
 /// Size figures of a built [`Tracer`].
@@ -57,12 +62,12 @@ const REL_EPS: f64 = 1e-9;
 /// edge without visibly growing any polygon.
 const REL_EDGE_EPS: f64 = 1e-12;
 
-/// The span of a ray query: (eps, t_max), without contact.
+/// The span of a ray query: (eps, t_max), with contact at the origin.
 fn ray_span(eps: f64, t_max: f64) -> Span {
     Span {
         lo: eps,
         hi: t_max,
-        contact: false,
+        contact: true,
         target: false,
     }
 }
@@ -203,19 +208,19 @@ impl Tracer {
         &self.verts[s as usize..e as usize]
     }
 
-    /// The closest polygon hit by `origin + t·dir` with `t` in (ε, t_max),
-    /// skipping the polygons in `ignore`. Ties in `t` go to the lower id,
-    /// except that a polygon met from behind within ε of a front hit comes
+    /// The closest polygon hit by `origin + t·dir` with `t` in (ε, t_max)
+    /// or in contact at the origin (below), skipping the polygons in
+    /// `ignore`. Ties in `t` go to the lower id, except that a polygon met from behind within ε of a front hit comes
     /// first: of two polygons face to face at zero distance (a box's bottom
     /// on the floor) a ray meets the back of the one on its side, not,
     /// by roundoff or by id, the front of the one beyond it. Only polygons
     /// with a coplanar, opposite-facing neighbour pay for that second look.
     ///
-    /// Unlike [`Tracer::occluded`], a polygon in contact with the origin
-    /// does not count: light leaving a floor where a box stands on it then
-    /// meets the box's inside (back faces), where the solver, too, delivers
-    /// it to no one; counted on the box's bottom, it would arrive where the
-    /// coplanar form factor says nothing can.
+    /// As for [`Tracer::occluded`], a polygon in contact with the origin
+    /// (lying face to face on it, the origin inside it) is hit at once, and
+    /// the hit says so ([`Hit::contact`]). Passing through it instead, light
+    /// leaving a floor beneath a box would reach whatever pokes into the
+    /// box's inside (soak seed 69), which no segment from the floor can.
     pub fn closest_hit(
         &self,
         origin: DVec3,
@@ -248,7 +253,8 @@ impl Tracer {
             }
         });
         let (mut t, mut id) = best?;
-        if self.in_contact[id as usize] && dir.dot(self.set.prims[best_k].n) < 0.0 {
+        let contact = t <= span.lo;
+        if !contact && self.in_contact[id as usize] && dir.dot(self.set.prims[best_k].n) < 0.0 {
             let tol = span.lo;
             let near = Span {
                 lo: t - tol,
@@ -280,6 +286,7 @@ impl Tracer {
             polygon: id as usize,
             t,
             point: origin + dir * t,
+            contact,
         })
     }
 

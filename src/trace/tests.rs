@@ -34,7 +34,7 @@ mod oracle {
             }
         }
         let (t, id, k) = best?;
-        if tr.in_contact[id as usize] && dir.dot(tr.set.prims[k].n) < 0.0 {
+        if t > span.lo && tr.in_contact[id as usize] && dir.dot(tr.set.prims[k].n) < 0.0 {
             let near = prim::Span {
                 lo: t - span.lo,
                 hi: t + span.lo,
@@ -339,6 +339,22 @@ fn polygons_face_to_face_in_contact_block_each_other() {
     );
     let up = tr.closest_hit(v(0.5, -0.5, 0.5), DVec3::Y, f64::INFINITY, &[]);
     assert_eq!(up.map(|h| h.polygon), Some(floor));
+    assert_eq!(up.map(|h| h.contact), Some(false));
+    // A ray leaving the floor beneath the bottom stops there at once, a
+    // contact, and the oracle agrees; the same ray from the floor beside
+    // the bottom goes on.
+    let leaving = tr.closest_hit(on_bottom, v(0.1, 1.0, 0.2), f64::INFINITY, &[floor]);
+    assert_eq!(
+        leaving.map(|h| (h.polygon, h.contact)),
+        Some((bottom, true))
+    );
+    assert!(leaving.is_some_and(|h| h.t.abs() < 1e-6));
+    assert_eq!(
+        oracle::closest_hit(&tr, on_bottom, v(0.1, 1.0, 0.2), f64::INFINITY, &[floor]).map(|h| h.1),
+        Some(bottom)
+    );
+    let beside = tr.closest_hit(v(3.0, 0.0, -3.0), v(0.1, 1.0, 0.2), f64::INFINITY, &[floor]);
+    assert_eq!(beside, None);
     // Without the floor the bottom sees the lamp.
     let mut open = Scene::new();
     open.add_quad(v(0.0, 0.0, 0.0), v(1.0, 0.0, 0.0), v(0.0, 0.0, 1.0), grey())

@@ -47,6 +47,12 @@ pub struct Balance {
     pub incident: Spectrum,
     /// Power reaching back faces (traced; zero for the opening estimate).
     pub back: Spectrum,
+    /// Power leaving the parts of leaves that lie under a polygon in
+    /// contact (a box's bottom on the floor), absorbed there ungathered
+    /// (traced; see [`trace_balance`]). It is what a leaf's constant
+    /// radiosity spreads over its covered part: a discretisation loss, not
+    /// an imbalance.
+    pub contact: Spectrum,
     /// Power leaving the scene.
     pub escaped: Spectrum,
     /// Power reaching front faces by the tracer (a cross-check of Σ H A;
@@ -65,7 +71,9 @@ impl Balance {
         (0..3)
             .filter(|&c| self.emitted[c] > 0.0)
             .map(|c| {
-                (self.absorbed[c] + self.back[c] + self.escaped[c] - self.emitted[c]).abs()
+                (self.absorbed[c] + self.back[c] + self.contact[c] + self.escaped[c]
+                    - self.emitted[c])
+                    .abs()
                     / self.emitted[c]
             })
             .fold(0.0, f64::max)
@@ -167,14 +175,15 @@ pub fn escaped_to_opening(
     b
 }
 
-/// What one leaf's rays found: power escaped, onto back faces and onto
-/// front faces, and the front-face power per receiving polygon.
-type LeafRays = ([Spectrum; 3], Vec<(usize, Spectrum)>);
+/// What one leaf's rays found: power escaped, onto back faces, onto front
+/// faces and into contacts, and the front-face power per receiving polygon.
+type LeafRays = ([Spectrum; 4], Vec<(usize, Spectrum)>);
 
 /// Where the light leaving each leaf goes, by stratified cosine-weighted
 /// rays (about `rays` in all, shared by leaves in proportion to their
-/// power, at least 64 each): escaped, onto a back face or onto a front face.
-/// Deterministic (seeded per leaf, summed in leaf order).
+/// power, at least 64 each): escaped, onto a back face, onto a front face,
+/// or straight into a polygon lying face to face on the leaf
+/// ([`penumbra::trace::Hit::contact`]). Deterministic (seeded per leaf, summed in leaf order).
 pub fn trace_balance(scene: &Scene, tracer: &Tracer, g: &GlobalSolution, rays: usize) -> Balance {
     let mut b = leaf_powers(scene, g);
     let jobs: Vec<(usize, u32, f64)> = (0..scene.polygons.len())
@@ -194,7 +203,7 @@ pub fn trace_balance(scene: &Scene, tracer: &Tracer, g: &GlobalSolution, rays: u
             let tree = g.tree(id).unwrap();
             let node = &tree.nodes[leaf as usize];
             if power <= 0.0 {
-                return ([Spectrum::ZERO; 3], Vec::new());
+                return ([Spectrum::ZERO; 4], Vec::new());
             }
             let share = (rays as f64 * power / total).ceil() as usize;
             let side = (share.max(64) as f64).sqrt().ceil() as usize;
@@ -209,7 +218,7 @@ pub fn trace_balance(scene: &Scene, tracer: &Tracer, g: &GlobalSolution, rays: u
                 let j = (rng.next_u64() % (i as u64 + 1)) as usize;
                 perm.swap(i, j);
             }
-            let (mut esc, mut back, mut front) = (0usize, 0usize, 0usize);
+            let (mut esc, mut back, mut front, mut contact) = (0usize, 0usize, 0usize, 0usize);
             let mut hits: Vec<(usize, usize)> = Vec::new();
             for (k, &dk) in perm.iter().enumerate() {
                 let su = ((k / side) as f64 + rng.next_f64()) / side as f64;
@@ -221,6 +230,11 @@ pub fn trace_balance(scene: &Scene, tracer: &Tracer, g: &GlobalSolution, rays: u
                 let dir = u * (r * phi.cos()) + v * (r * phi.sin()) + n * (1.0 - r1).sqrt();
                 match tracer.closest_hit(x, dir, reach, &[id]) {
                     None => esc += 1,
+                    // Light from the part of a leaf that lies under a box's
+                    // bottom: the solver's receivers gather none of it
+                    // (every segment from there is blocked at the contact),
+                    // so, like light on back faces, it is absorbed ungathered.
+                    Some(h) if h.contact => contact += 1,
                     Some(h) if dir.dot(scene.polygons[h.polygon].normal()) < 0.0 => {
                         front += 1;
                         match hits.iter_mut().find(|e| e.0 == h.polygon) {
@@ -241,15 +255,17 @@ pub fn trace_balance(scene: &Scene, tracer: &Tracer, g: &GlobalSolution, rays: u
                     node.radiosity * (w * esc as f64),
                     node.radiosity * (w * back as f64),
                     node.radiosity * (w * front as f64),
+                    node.radiosity * (w * contact as f64),
                 ],
                 hits,
             )
         })
         .collect();
-    for ([e, k, f], hits) in per_leaf {
+    for ([e, k, f, c], hits) in per_leaf {
         b.escaped += e;
         b.back += k;
         b.front += f;
+        b.contact += c;
         for (p, power) in hits {
             b.front_per_polygon[p] += power;
         }

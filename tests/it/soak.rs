@@ -302,6 +302,9 @@ struct Outcome {
     /// `Scene::stack_coincident` stacked (or, with `SOAK_NO_STACK`, left
     /// lighting both copies); also summarised apart.
     coincident: bool,
+    /// Power lost into contacts over emitted power (the worst channel; see
+    /// `Balance::contact`).
+    contact_loss: f64,
     seconds: f64,
 }
 
@@ -345,6 +348,7 @@ fn run_scene(seed: u64) -> Result<Outcome, String> {
                 energy_error: None,
                 energy_detail: String::new(),
                 coincident: false,
+                contact_loss: 0.0,
                 seconds: start.elapsed().as_secs_f64(),
             });
         }
@@ -415,10 +419,14 @@ fn run_scene(seed: u64) -> Result<Outcome, String> {
         leaves: g.stats.leaf_nodes,
         elements: l.stats.elements,
         energy_error: Some(bal.error()),
+        contact_loss: (0..3)
+            .filter(|&c| bal.emitted[c] > 0.0)
+            .map(|c| bal.contact[c] / bal.emitted[c])
+            .fold(0.0, f64::max),
         coincident: !scene.coincident_overlaps().is_empty() || !scene.stacked.is_empty(),
         energy_detail: format!(
             "{kind:?}, {} polygons, {} leaves; per channel {:.1e}/{:.1e}/{:.1e}; red: emitted {:.4}, \
-             absorbed {:.4}, back {:.4}, escaped {:.4}; arriving at front faces: solver {:.4}, traced {:.4}",
+             absorbed {:.4}, back {:.4}, contact {:.4}, escaped {:.4}; arriving at front faces: solver {:.4}, traced {:.4}",
             scene.polygons.len(),
             g.stats.leaf_nodes,
             channel_error(&bal, 0),
@@ -427,6 +435,7 @@ fn run_scene(seed: u64) -> Result<Outcome, String> {
             bal.emitted[0],
             bal.absorbed[0],
             bal.back[0],
+            bal.contact[0],
             bal.escaped[0],
             bal.incident[0],
             bal.front[0]
@@ -436,7 +445,7 @@ fn run_scene(seed: u64) -> Result<Outcome, String> {
 }
 
 fn channel_error(b: &crate::energy::Balance, c: usize) -> f64 {
-    (b.absorbed[c] + b.back[c] + b.escaped[c] - b.emitted[c]) / b.emitted[c]
+    (b.absorbed[c] + b.back[c] + b.contact[c] + b.escaped[c] - b.emitted[c]) / b.emitted[c]
 }
 
 /// The accuracy preset: `SOAK_ACCURACY` (low, medium, high), default low.
@@ -473,6 +482,8 @@ fn soak_random_scenes_through_the_whole_pipeline() {
     let (mut budget, mut polygons, mut leaves, mut elements) = (0, 0, 0, 0);
     let mut energy: Vec<f64> = Vec::new();
     let mut energy_coincident: Vec<f64> = Vec::new();
+    let mut contact_loss: Vec<f64> = Vec::new();
+    let mut worst_contact = (0.0f64, first);
     let mut other_failures = 0usize;
     // Panics are caught and reported by seed; keep the default hook's
     // message (it names the location) but not a backtrace per scene.
@@ -488,6 +499,10 @@ fn soak_random_scenes_through_the_whole_pipeline() {
                 match o.energy_error {
                     Some(e) => {
                         energy.push(e);
+                        contact_loss.push(o.contact_loss);
+                        if o.contact_loss > worst_contact.0 {
+                            worst_contact = (o.contact_loss, seed);
+                        }
                         if o.coincident {
                             energy_coincident.push(e);
                         }
@@ -546,6 +561,18 @@ fn soak_random_scenes_through_the_whole_pipeline() {
     eprintln!(
         "soak: of which with coincident polygons stacked (z-fighting): {}",
         summary(&mut energy_coincident)
+    );
+    contact_loss.sort_by(f64::total_cmp);
+    eprintln!(
+        "soak: power lost into contacts (leaves partly under a box's bottom), of emitted: \
+         median {:.2e}, worst {:.2e} (seed {}), {} scenes above 0",
+        contact_loss
+            .get(contact_loss.len() / 2)
+            .copied()
+            .unwrap_or(0.0),
+        worst_contact.0,
+        worst_contact.1,
+        contact_loss.iter().filter(|&&l| l > 0.0).count()
     );
     eprintln!(
         "soak: {count} scenes (seeds {first}..{}) in {:.1} s; {polygons} polygons, {leaves} leaves, \
