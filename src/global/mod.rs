@@ -42,6 +42,7 @@ pub use stats::GlobalStats;
 
 use crate::control::{Cancelled, Control};
 use crate::disc::DiscontinuitySet;
+use crate::geom::{ConvexPolygon2, DVec2};
 use crate::linking::{InitialLinks, LinkingOptions, initial_links};
 use crate::scene::{PolygonId, Scene, Spectrum};
 use crate::trace::Tracer;
@@ -295,6 +296,33 @@ impl Hierarchy {
         Hierarchy { trees }
     }
 
+    /// Splits every tree around the polygons lying face to face on it
+    /// ([`Tracer::contacts`], [`Tree::split_around`]), so that the parts
+    /// they cover are leaves of their own, which gather and send nothing.
+    /// Returns the number of splits.
+    pub fn split_contacts(&mut self, scene: &Scene, tracer: &Tracer) -> usize {
+        self.trees
+            .par_iter_mut()
+            .enumerate()
+            .map(|(id, t)| {
+                let mut splits = 0;
+                for &c in tracer.contacts(id) {
+                    let Some(q) = scene.polygons.get(c) else {
+                        continue;
+                    };
+                    let mut points: Vec<DVec2> =
+                        q.vertices.iter().map(|&v| t.frame.to_local(v)).collect();
+                    // Facing the other way, it winds clockwise in this frame.
+                    if ConvexPolygon2::new(points.clone()).area() < 0.0 {
+                        points.reverse();
+                    }
+                    splits += t.split_around(&ConvexPolygon2::new(points));
+                }
+                splits
+            })
+            .sum()
+    }
+
     /// The largest reflected radiosity (radiosity minus `emission`, largest
     /// channel) of any leaf; 0 when nothing reflects light.
     pub fn brightest_reflected(&self, emission: &[Spectrum]) -> f64 {
@@ -438,11 +466,13 @@ pub fn global_pass_with_links(
         seconds_setup: start.elapsed().as_secs_f64(),
         ..Default::default()
     };
+    hierarchy.split_contacts(scene, tracer);
 
     // The first solve uses the initial links only; it gives the oracle real
     // source radiosities and fixes the radiometric scale of ε.
     let mut rows: Vec<Option<Vec<solve::LeafRow>>> = vec![None; n];
     let bootstrap = ToleranceScale::Exitance(scene.brightest_exitance());
+    let emitted = scene.emitted_power();
     solve_all(
         &mut hierarchy,
         &mut rows,
@@ -450,7 +480,7 @@ pub fn global_pass_with_links(
         &emission,
         options.solve_fraction * bootstrap.value(),
         min_area,
-        solve::Descent::never(tracer),
+        solve::Descent::never(tracer, emitted),
         options,
         control,
         &mut stats,
@@ -458,7 +488,6 @@ pub fn global_pass_with_links(
     let scale = ToleranceScale::of(&hierarchy, &emission).unwrap_or(bootstrap);
     let epsilon = tolerance * scale.value();
     let solve_threshold = options.solve_fraction * scale.value();
-    let emitted = scene.emitted_power();
     let descent = solve::Descent::new(tracer, solve::SOURCE_DESCENT * epsilon, emitted);
     for _ in 0..options.max_iterations {
         control.check()?;
@@ -507,6 +536,7 @@ pub fn global_pass_with_links(
         },
         options.final_visibility_rays,
         min_area,
+        descent,
         control,
     )?;
     stats.seconds_refine += t2.elapsed().as_secs_f64();
@@ -638,6 +668,7 @@ fn resample_visibility(
     significant: Significance,
     rays: u32,
     min_area: f64,
+    descent: solve::Descent<'_>,
     control: &Control,
 ) -> Result<usize, GlobalError> {
     if rays == 0 {
@@ -710,7 +741,7 @@ fn resample_visibility(
                 && let Some(rows) = rows
             {
                 if !reopened.is_empty() {
-                    solve::add_origins(tree, rows, &reopened, snapshot);
+                    solve::add_origins(tree, rows, &reopened, snapshot, descent);
                 }
                 solve::refresh_visibility(tree, rows);
             }

@@ -49,6 +49,11 @@ pub struct Node {
     pub b_max: Spectrum,
     /// Set once a split was attempted and failed (too thin to cut).
     pub unsplittable: bool,
+    /// Area of the region not covered by a polygon lying face to face on
+    /// this one (a box's bottom on the floor; see [`Tree::split_around`]):
+    /// `area` for most nodes, 0 for a covered leaf. Light reaches and
+    /// leaves only this part.
+    pub exposed_area: f64,
 }
 
 impl Node {
@@ -67,12 +72,31 @@ impl Node {
             b_min: Spectrum::ZERO,
             b_max: Spectrum::ZERO,
             unsplittable: false,
+            exposed_area: area,
         }
     }
 
     /// True when the node has no children.
     pub fn is_leaf(&self) -> bool {
         self.children.is_none()
+    }
+
+    /// True when a polygon lying face to face on this one covers the whole
+    /// node: it neither gathers nor sends light.
+    pub fn is_covered(&self) -> bool {
+        self.exposed_area <= 0.0
+    }
+
+    /// A visibility `v` averaged over the whole node, over its exposed part
+    /// instead: the covered part sees nothing, so v × area / exposed area
+    /// (at most 1); `v` itself for a node with nothing or everything
+    /// covered.
+    pub fn exposed_visibility(&self, v: f64) -> f64 {
+        if self.exposed_area > 0.0 && self.exposed_area < self.area {
+            (v * self.area / self.exposed_area).min(1.0)
+        } else {
+            v
+        }
     }
 }
 
@@ -178,14 +202,29 @@ impl Tree {
             self.nodes[i].unsplittable = true;
             return false;
         };
-        let (left_segs, right_segs) = if mode == Subdivision::Discontinuity {
-            (
-                clip_segments(&left, segments.iter().copied(), Some(&line), eps),
-                clip_segments(&right, segments.iter().copied(), Some(&line), eps),
-            )
+        let segments = if mode == Subdivision::Discontinuity {
+            segments
         } else {
-            (Vec::new(), Vec::new())
+            Vec::new()
         };
+        self.attach_children(node, line, left, right, &segments);
+        true
+    }
+
+    /// Makes `left` and `right`, the two sides of leaf `node` cut along
+    /// `line`, its children, with `segments` clipped to each.
+    fn attach_children(
+        &mut self,
+        node: NodeIndex,
+        line: Line2,
+        left: ConvexPolygon2,
+        right: ConvexPolygon2,
+        segments: &[Segment],
+    ) {
+        let i = node as usize;
+        let eps = self.eps;
+        let left_segs = clip_segments(&left, segments.iter().copied(), Some(&line), eps);
+        let right_segs = clip_segments(&right, segments.iter().copied(), Some(&line), eps);
         let depth = self.nodes[i].depth + 1;
         let base = self.nodes.len() as NodeIndex;
         let mut l = Node::new(left, depth, Some(node));
@@ -193,17 +232,101 @@ impl Tree {
         let mut r = Node::new(right, depth, Some(node));
         r.segments = right_segs;
         // Children start from the parent's radiosity so the oracle has
-        // bounds before the next solve.
+        // bounds before the next solve; the parts of a covered leaf are
+        // covered.
+        let covered = self.nodes[i].is_covered();
         for c in [&mut l, &mut r] {
             c.radiosity = self.nodes[i].radiosity;
             c.b_min = self.nodes[i].radiosity;
             c.b_max = self.nodes[i].radiosity;
+            if covered {
+                c.exposed_area = 0.0;
+            }
         }
         self.nodes.push(l);
         self.nodes.push(r);
         self.nodes[i].children = Some([base, base + 1]);
         self.nodes[i].cut = Some(line);
-        true
+    }
+
+    /// Splits the leaves of the tree along the edge lines of `contact` (a
+    /// convex polygon in the tree's frame, counter-clockwise: a polygon
+    /// lying face to face on this one) until each lies inside it or outside
+    /// it, and marks the leaves inside as covered. Returns the number of
+    /// splits.
+    ///
+    /// Nothing reaches or leaves the covered part (every ray from it meets
+    /// the contact at once), so a leaf straddling its outline would average
+    /// its gathered light over an area that cannot send it on: a floor left
+    /// as one leaf under a pyramid's base lost 15 % of its light that way
+    /// (soak seed 69, 4.9 % of the emitted power in all).
+    pub fn split_around(&mut self, contact: &ConvexPolygon2) -> usize {
+        let eps = self.eps;
+        let k = contact.points.len();
+        let lines: Vec<Line2> = (0..k)
+            .filter_map(|e| Line2::through(contact.points[e], contact.points[(e + 1) % k]))
+            .collect();
+        if lines.len() < 3 {
+            return 0;
+        }
+        let mut splits = 0;
+        let mut stack: Vec<NodeIndex> = self.leaves().collect();
+        stack.reverse();
+        while let Some(node) = stack.pop() {
+            let n = &self.nodes[node as usize];
+            if n.is_covered() {
+                continue;
+            }
+            let mut straddles = None;
+            let mut outside = false;
+            for line in &lines {
+                let (lo, hi) = n.region.points.iter().fold(
+                    (f64::INFINITY, f64::NEG_INFINITY),
+                    |(lo, hi), &p| {
+                        let d = line.signed_distance(p);
+                        (lo.min(d), hi.max(d))
+                    },
+                );
+                if hi <= eps {
+                    outside = true;
+                    break;
+                }
+                if lo < -eps && straddles.is_none() {
+                    straddles = Some(*line);
+                }
+            }
+            if outside {
+                continue;
+            }
+            let Some(line) = straddles else {
+                // Inside every edge line: covered.
+                self.nodes[node as usize].exposed_area = 0.0;
+                continue;
+            };
+            let (Some(left), Some(right)) = n.region.split(&line, eps) else {
+                continue;
+            };
+            let segments = std::mem::take(&mut self.nodes[node as usize].segments);
+            self.attach_children(node, line, left, right, &segments);
+            splits += 1;
+            if let Some([l, r]) = self.nodes[node as usize].children {
+                stack.push(r);
+                stack.push(l);
+            }
+        }
+        self.update_exposed_areas();
+        splits
+    }
+
+    /// Sets every interior node's exposed area to the sum of its children's
+    /// (children come after their parents in the arena).
+    fn update_exposed_areas(&mut self) {
+        for i in (0..self.nodes.len()).rev() {
+            if let Some([l, r]) = self.nodes[i].children {
+                self.nodes[i].exposed_area =
+                    self.nodes[l as usize].exposed_area + self.nodes[r as usize].exposed_area;
+            }
+        }
     }
 
     /// The leaf holding the local point `p` (ties on a cut go left).

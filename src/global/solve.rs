@@ -100,8 +100,10 @@ const LEAF_RAYS: u32 = 32;
 
 /// Rays per leaf visibility estimate at most. A floor left as one 3.5 m²
 /// leaf, half in a box's shadow, gathered 16 % too much of a lamp's light
-/// through its 32 rays (soak seed 55: 1 % of the emitted power).
-const MAX_LEAF_RAYS: u32 = 1024;
+/// through its 32 rays (soak seed 55: 1 % of the emitted power); a 10 m²
+/// floor leaf's V of a lamp came out 0.225 against 0.253 from 1024 (seed
+/// 424: 0.75 % of the emitted power).
+const MAX_LEAF_RAYS: u32 = 4096;
 
 /// A row term is also split when the power it could misplace, the
 /// receiving leaf's area × c·(B_max − B_min), exceeds this fraction of
@@ -138,13 +140,15 @@ impl<'a> Descent<'a> {
         }
     }
 
-    /// Never descends: every term gathers its source's average.
-    pub fn never(tracer: &'a Tracer) -> Descent<'a> {
+    /// Never descends: every term gathers its source's average. Terms that
+    /// carry enough of `emitted_power` still get accurate factors (rows
+    /// built now are kept while their tree does not change).
+    pub fn never(tracer: &'a Tracer, emitted_power: f64) -> Descent<'a> {
         Descent {
             tracer,
             threshold: f64::INFINITY,
             power_threshold: f64::INFINITY,
-            rays_power: f64::INFINITY,
+            rays_power: DESCENT_POWER * emitted_power,
         }
     }
 
@@ -245,7 +249,7 @@ pub(crate) fn leaf_rows(
             origins: Vec::new(),
             parts: Vec::new(),
         };
-        if reflects {
+        if reflects && !n.is_covered() {
             let outline = tree.world_outline(i);
             let centre = centroid3(&outline);
             let origin = |node: NodeIndex, link: u32, f: f64| Origin {
@@ -261,9 +265,7 @@ pub(crate) fn leaf_rows(
                 if !may_transfer(link) {
                     continue;
                 }
-                let src = snapshot.view(link.source);
-                let sn = snapshot.normals[link.source.polygon];
-                let f = mean_factor(&outline, centre, normal, &src.outline, sn);
+                let f = leaf_factor(&outline, centre, normal, n.area, link, snapshot, descent);
                 if f > 0.0 {
                     row.origins.push(origin(a, k, f));
                 }
@@ -290,9 +292,13 @@ pub(crate) fn add_origins(
     rows: &mut [LeafRow],
     links: &[(NodeIndex, u32)],
     snapshot: &Snapshot,
+    descent: Descent<'_>,
 ) {
     let normal = tree.frame.n;
     for row in rows {
+        if tree.nodes[row.leaf as usize].is_covered() {
+            continue;
+        }
         let outline = tree.world_outline(row.leaf);
         let centre = centroid3(&outline);
         for &(a, k) in links {
@@ -303,9 +309,8 @@ pub(crate) fn add_origins(
             let f = if a == row.leaf {
                 link.f
             } else {
-                let src = snapshot.view(link.source);
-                let sn = snapshot.normals[link.source.polygon];
-                mean_factor(&outline, centre, normal, &src.outline, sn)
+                let area = tree.nodes[row.leaf as usize].area;
+                leaf_factor(&outline, centre, normal, area, link, snapshot, descent)
             };
             if f > 0.0 {
                 row.origins.push(Origin {
@@ -382,11 +387,23 @@ fn fill_parts(
             None
         };
         let start = row.parts.len() as u32;
-        let c = o.f * o.v.unwrap_or(link.v);
+        let c = o.f * origin_visibility(tree, o, link);
         descend(&receiver, link, c, snapshot, descent, &mut row.parts);
         o.parts = (start, row.parts.len() as u32);
     }
     fill_terms(tree, row);
+}
+
+/// The visibility an origin's term uses: the leaf's own estimate if it
+/// has one, else the link's V, over the exposed part of the node holding
+/// the link when a polygon lying face to face on it covers some of it
+/// (the covered part sees nothing, and no leaf of the exposed part
+/// gathers for it; see `Tree::split_around`).
+fn origin_visibility(tree: &Tree, o: &Origin, link: &Link) -> f64 {
+    if let Some(v) = o.v {
+        return v;
+    }
+    tree.nodes[o.node as usize].exposed_visibility(link.v)
 }
 
 /// Whether a link can carry light now or after its visibility is
@@ -399,7 +416,7 @@ fn fill_terms(tree: &Tree, row: &mut LeafRow) {
     row.terms.clear();
     for o in &row.origins {
         let link = &tree.nodes[o.node as usize].links[o.link as usize];
-        let c = o.f * o.v.unwrap_or(link.v);
+        let c = o.f * origin_visibility(tree, o, link);
         let parts = &row.parts[o.parts.0 as usize..o.parts.1 as usize];
         row.terms
             .extend(parts.iter().map(|&(source, share)| (source, c * share)));
@@ -470,6 +487,33 @@ fn mean_factor(
     }
 }
 
+/// The mean point form factor from a leaf (`outline`, `centre`, `normal`,
+/// `area`) to the source of `link`, held by one of its ancestors: by the
+/// graded adaptive rule when near and the term would carry a significant
+/// part of the emitted power. The degree-2 rule was 6 % low on a 2 m²
+/// floor leaf under a lamp whose link its parent holds (soak seed 332).
+fn leaf_factor(
+    outline: &[DVec3],
+    centre: DVec3,
+    normal: DVec3,
+    area: f64,
+    link: &Link,
+    snapshot: &Snapshot,
+    descent: Descent<'_>,
+) -> f64 {
+    let src = snapshot.view(link.source);
+    let sn = snapshot.normals[link.source.polygon];
+    let f = mean_factor(outline, centre, normal, &src.outline, sn);
+    if f > 0.0
+        && descent.significant(area * f * src.b_max.max_channel())
+        && !separated_by(outline, centre, &src.outline, 25.0)
+    {
+        node_to_node(outline, normal, &src.outline, sn).f
+    } else {
+        f
+    }
+}
+
 /// The leaf's mean point form factor to a part of a source, as cheaply as
 /// a share needs it: only ratios of two are used, so the centroid rule
 /// from four radii away and the degree-2 rule nearer (the graded rule of
@@ -477,7 +521,11 @@ fn mean_factor(
 /// few tenths of a per cent). A term carrying a significant part of the
 /// emitted power (`accurate`) gets the adaptive rule when near: over a wall
 /// left as one 10 m² leaf the degree-2 rule favoured a box top's lit half,
-/// and the wall gathered 19 % too much from it (soak seed 55).
+/// and the wall gathered 19 % too much from it (soak seed 55). So does a
+/// part whose plane the leaf reaches (a pyramid's face piercing the wall
+/// it leans on): there the kernel is singular along the line they meet,
+/// and the degree-2 rule gave the wall 77 % too much of that face's light
+/// (soak seed 1).
 fn share_factor(
     leaf: &ReceiverLeaf<'_>,
     source: &[DVec3],
@@ -486,7 +534,7 @@ fn share_factor(
 ) -> f64 {
     if separated_by(leaf.outline, leaf.centre, source, 4.0) {
         point_polygon(leaf.centre, leaf.normal, source, source_normal)
-    } else if accurate {
+    } else if accurate || touches_plane(leaf.outline, source[0], source_normal) {
         node_to_node(leaf.outline, leaf.normal, source, source_normal).f
     } else {
         polygon_mean(leaf.outline, leaf.normal, |x| {
@@ -651,7 +699,7 @@ pub(crate) fn sweep_tree(
 }
 
 /// Interior nodes take the area average of their children and the extremes
-/// of their leaves. Children are appended after their parent, so a reverse
+/// of their leaves, both over the exposed part. Children are appended after their parent, so a reverse
 /// scan sees every child before its parent.
 fn pull(tree: &mut Tree) {
     for i in (0..tree.nodes.len()).rev() {
@@ -659,13 +707,25 @@ fn pull(tree: &mut Tree) {
             continue;
         };
         let (a, b) = (&tree.nodes[l as usize], &tree.nodes[r as usize]);
-        let w = a.area + b.area;
+        // Over the exposed area: a receiver's F·V to the node sees only
+        // that part, so the node's light as a source is its average.
+        let (wa, wb) = if a.exposed_area + b.exposed_area > 0.0 {
+            (a.exposed_area, b.exposed_area)
+        } else {
+            (a.area, b.area)
+        };
+        let w = wa + wb;
         let avg = if w > 0.0 {
-            (a.radiosity * a.area + b.radiosity * b.area) / w
+            (a.radiosity * wa + b.radiosity * wb) / w
         } else {
             (a.radiosity + b.radiosity) * 0.5
         };
-        let (lo, hi) = (a.b_min.min(b.b_min), a.b_max.max(b.b_max));
+        // The extremes of the exposed leaves, likewise.
+        let (lo, hi) = match (a.is_covered(), b.is_covered()) {
+            (true, false) => (b.b_min, b.b_max),
+            (false, true) => (a.b_min, a.b_max),
+            _ => (a.b_min.min(b.b_min), a.b_max.max(b.b_max)),
+        };
         let n = &mut tree.nodes[i];
         n.radiosity = avg;
         n.b_min = lo;

@@ -232,8 +232,15 @@ impl<'a> Shader<'a> {
         let q = Self::off_outline(tree, q);
         let x = tree.frame.to_world(q);
         let n = tree.frame.n;
-        let leaf = self.global.leaf_visibilities(id, tree.locate(q));
-        let mut sum = self.gather(tree, 0, q, x, n, leaf);
+        let at = tree.locate(q);
+        let leaf = self.global.leaf_visibilities(id, at);
+        let mut sum = if tree.nodes[at as usize].is_covered() {
+            // Under a polygon lying face to face on this one: nothing
+            // reaches it (exact visibility agrees, `visible::in_contact`).
+            Spectrum::ZERO
+        } else {
+            self.gather(tree, 0, q, x, n, leaf)
+        };
         // Occluded initial links to primary sources: the global pass's
         // sampling found them blocked; exact visibility may disagree.
         if matches!(self.method, Method::C | Method::D) {
@@ -285,7 +292,8 @@ impl<'a> Shader<'a> {
                     s += self.source_radiosity(l.source) * t.fv;
                 }
             } else {
-                let v = visibility_in(leaf, i, k as u32).unwrap_or(l.v);
+                let v = visibility_in(leaf, i, k as u32)
+                    .unwrap_or_else(|| node.exposed_visibility(l.v));
                 s += match averaged.and_then(|a| a.get(k)).copied().flatten() {
                     Some(fb) => fb * v,
                     None => self.stored_visibility_term(l, x, n, v),

@@ -97,10 +97,10 @@ pub struct Tracer {
     /// Per polygon id: range of its vertices in `verts`.
     vert_ranges: Vec<(u32, u32)>,
     verts: Vec<DVec3>,
-    /// Per polygon id: whether some polygon lies in its plane facing the
-    /// other way with an overlapping box, i.e. whether a closest hit on it
-    /// may be a contact (see [`Tracer::closest_hit`]).
-    in_contact: Vec<bool>,
+    /// Per polygon id: the polygons lying in its plane facing the other way
+    /// with an overlapping box, i.e. that may lie face to face on it (see
+    /// [`Tracer::contacts`]).
+    contacts: Vec<Vec<PolygonId>>,
     /// Scene size (bounding-box diagonal) for relative epsilons.
     size: f64,
 }
@@ -131,7 +131,7 @@ impl Tracer {
                 bounds,
                 vert_ranges,
                 verts,
-                in_contact: Vec::new(),
+                contacts: Vec::new(),
                 size,
             };
         }
@@ -154,7 +154,7 @@ impl Tracer {
             bounds,
             vert_ranges,
             verts,
-            in_contact: vec![false; n],
+            contacts: vec![Vec::new(); n],
             size,
         };
         let eps = REL_EPS * size;
@@ -166,12 +166,23 @@ impl Tracer {
                     && ni.dot(q.frame.n) < -1.0 + 1e-9
                     && q.vertices.iter().all(|&v| (v - oi).dot(ni).abs() <= eps)
                 {
-                    tracer.in_contact[i] = true;
-                    tracer.in_contact[j] = true;
+                    tracer.contacts[i].push(j);
+                    tracer.contacts[j].push(i);
                 }
             }
         }
+        for c in &mut tracer.contacts {
+            c.sort_unstable();
+        }
         tracer
+    }
+
+    /// The polygons that may lie face to face on polygon `id`: in its plane
+    /// (within the tracer's tolerance), facing the other way, their boxes
+    /// overlapping; ascending. Where one does overlap it (a box's bottom on
+    /// the floor) each sees nothing through the other.
+    pub fn contacts(&self, id: PolygonId) -> &[PolygonId] {
+        self.contacts.get(id).map_or(&[], |c| c.as_slice())
     }
 
     /// Number of polygons indexed.
@@ -254,7 +265,10 @@ impl Tracer {
         });
         let (mut t, mut id) = best?;
         let contact = t <= span.lo;
-        if !contact && self.in_contact[id as usize] && dir.dot(self.set.prims[best_k].n) < 0.0 {
+        if !contact
+            && !self.contacts[id as usize].is_empty()
+            && dir.dot(self.set.prims[best_k].n) < 0.0
+        {
             let tol = span.lo;
             let near = Span {
                 lo: t - tol,

@@ -34,7 +34,7 @@ mod oracle {
             }
         }
         let (t, id, k) = best?;
-        if t > span.lo && tr.in_contact[id as usize] && dir.dot(tr.set.prims[k].n) < 0.0 {
+        if t > span.lo && !tr.contacts[id as usize].is_empty() && dir.dot(tr.set.prims[k].n) < 0.0 {
             let near = prim::Span {
                 lo: t - span.lo,
                 hi: t + span.lo,

@@ -491,3 +491,107 @@ fn light_through_a_narrow_slit_reaches_the_floor() {
         );
     }
 }
+
+/// A 4 × 4 square and a 1 × 2 rectangle inside it, in a frame's coordinates.
+fn square_and_contact() -> (ConvexPolygon2, ConvexPolygon2) {
+    let p = |x: f64, y: f64| DVec2::new(x, y);
+    (
+        ConvexPolygon2::new(vec![p(0.0, 0.0), p(4.0, 0.0), p(4.0, 4.0), p(0.0, 4.0)]),
+        ConvexPolygon2::new(vec![p(1.0, 1.0), p(2.0, 1.0), p(2.0, 3.0), p(1.0, 3.0)]),
+    )
+}
+
+#[test]
+fn split_around_a_contact_leaves_every_leaf_inside_or_outside_it() {
+    let mut s = Scene::new();
+    s.add_quad(DVec3::ZERO, DVec3::X, DVec3::Y, grey(0.5))
+        .unwrap();
+    let (square, contact) = square_and_contact();
+    let mut t = Tree::new(0, s.polygons[0].frame, square, &[]);
+    // One cut per edge of the rectangle.
+    assert_eq!(t.split_around(&contact), 4);
+    let mut covered = 0.0;
+    for l in t.leaves() {
+        let n = &t.nodes[l as usize];
+        if n.is_covered() {
+            assert!(n.region.points.iter().all(|&q| contact.contains(q, 1e-12)));
+            covered += n.area;
+        } else {
+            assert_eq!(n.exposed_area, n.area);
+            assert!(!contact.contains(n.region.centroid(), -1e-12), "{n:?}");
+        }
+    }
+    assert!((covered - 2.0).abs() < 1e-12, "{covered}");
+    assert!((t.nodes[0].exposed_area - 14.0).abs() < 1e-12);
+    // Parts of a covered leaf stay covered; a second pass changes nothing.
+    let c = t
+        .leaves()
+        .find(|&l| t.nodes[l as usize].is_covered())
+        .unwrap();
+    assert!(t.subdivide(c, 0.0, Subdivision::Regular));
+    let [a, b] = t.nodes[c as usize].children.unwrap();
+    assert!(t.nodes[a as usize].is_covered() && t.nodes[b as usize].is_covered());
+    assert_eq!(t.split_around(&contact), 0);
+}
+
+#[test]
+fn the_floor_under_a_box_bottom_gathers_nothing_and_the_rest_does_not_share_it() {
+    // A 4 × 4 floor facing up, a box's 1 × 2 bottom lying on it facing
+    // down, and a lamp over the whole floor.
+    let v = DVec3::new;
+    let mut s = Scene::new();
+    s.add_quad(
+        v(0.0, 0.0, 0.0),
+        v(0.0, 0.0, 4.0),
+        v(4.0, 0.0, 0.0),
+        grey(0.5),
+    )
+    .unwrap();
+    s.add_quad(
+        v(1.0, 0.0, 1.0),
+        v(1.0, 0.0, 0.0),
+        v(0.0, 0.0, 2.0),
+        grey(0.5),
+    )
+    .unwrap();
+    s.add_quad(
+        v(0.0, 3.0, 0.0),
+        v(4.0, 0.0, 0.0),
+        v(0.0, 0.0, 4.0),
+        light(1.0),
+    )
+    .unwrap();
+    let tracer = Tracer::new(&s);
+    assert_eq!(tracer.contacts(0), &[1]);
+    let opts = GlobalOptions::with_accuracy(Accuracy::Low);
+    let g = global_pass(&s, &tracer, None, &opts, &Control::none()).unwrap();
+    let floor = g.tree(0).unwrap();
+    let mut covered = 0.0;
+    for l in floor.leaves() {
+        let n = &floor.nodes[l as usize];
+        if n.is_covered() {
+            assert_eq!(n.radiosity, Spectrum::ZERO);
+            covered += n.area;
+        } else {
+            assert!(n.radiosity.max_channel() > 0.0, "{n:?}");
+        }
+    }
+    assert!((covered - 2.0).abs() < 1e-9, "{covered}");
+    // The root's radiosity is the exposed part's average, not diluted by
+    // the covered part.
+    let exposed: f64 = floor
+        .leaves()
+        .map(|l| &floor.nodes[l as usize])
+        .map(|n| n.radiosity.max_channel() * n.exposed_area)
+        .sum::<f64>()
+        / 14.0;
+    assert!((floor.nodes[0].radiosity.max_channel() - exposed).abs() < 1e-12 * exposed);
+    // The bottom lies wholly on the floor: covered, dark.
+    let bottom = g.tree(1).unwrap();
+    assert!(
+        bottom
+            .leaves()
+            .all(|l| bottom.nodes[l as usize].is_covered())
+    );
+    assert_eq!(bottom.nodes[0].radiosity, Spectrum::ZERO);
+}
