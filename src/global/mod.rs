@@ -268,6 +268,13 @@ impl ToleranceScale {
     }
 }
 
+/// The smallest polygon lying face to face on another, as a fraction of
+/// the other's area, that the hierarchy splits around
+/// ([`Hierarchy::split_contacts`]): a smaller one hides too little of the
+/// leaf under it to matter, and the gallery's floors, with hundreds of
+/// small feet and bases on them, made the global pass 1.7× slower.
+pub const CONTACT_SPLIT_AREA: f64 = 0.01;
+
 /// The BSP trees of all polygons, indexed by [`PolygonId`].
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Hierarchy {
@@ -310,6 +317,9 @@ impl Hierarchy {
                     let Some(q) = scene.polygons.get(c) else {
                         continue;
                     };
+                    if q.area < CONTACT_SPLIT_AREA * scene.polygons[id].area {
+                        continue;
+                    }
                     let mut points: Vec<DVec2> =
                         q.vertices.iter().map(|&v| t.frame.to_local(v)).collect();
                     // Facing the other way, it winds clockwise in this frame.
@@ -466,7 +476,11 @@ pub fn global_pass_with_links(
         seconds_setup: start.elapsed().as_secs_f64(),
         ..Default::default()
     };
-    hierarchy.split_contacts(scene, tracer);
+    // A discontinuity-meshing feature (the contact outline is a D0 line):
+    // plain HR, the paper's baseline, subdivides regularly only.
+    if mode == Subdivision::Discontinuity {
+        hierarchy.split_contacts(scene, tracer);
+    }
 
     // The first solve uses the initial links only; it gives the oracle real
     // source radiosities and fixes the radiometric scale of ε.

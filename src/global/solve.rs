@@ -188,6 +188,19 @@ fn touches_plane(points: &[DVec3], origin: DVec3, normal: DVec3) -> bool {
     points.iter().any(|&p| (p - origin).dot(normal) <= eps)
 }
 
+/// Whether the plane through `origin` with normal `normal` cuts through
+/// `points` (vertices on both sides, beyond a tolerance relative to their
+/// extent): a polygon piercing another, not one sharing an edge with it.
+fn pierces_plane(points: &[DVec3], origin: DVec3, normal: DVec3) -> bool {
+    let extent = points
+        .iter()
+        .map(|&p| (p - points[0]).length())
+        .fold(0.0, f64::max);
+    let eps = 1e-6 * extent.max(f64::MIN_POSITIVE);
+    let side = |p: DVec3| (p - origin).dot(normal);
+    points.iter().any(|&p| side(p) < -eps) && points.iter().any(|&p| side(p) > eps)
+}
+
 /// One leaf's gather: B_leaf = E + ρ Σ coefficient · B_source.
 ///
 /// Each coefficient is a geometric factor times the visibility of the link
@@ -522,8 +535,9 @@ fn leaf_factor(
 /// emitted power (`accurate`) gets the adaptive rule when near: over a wall
 /// left as one 10 m² leaf the degree-2 rule favoured a box top's lit half,
 /// and the wall gathered 19 % too much from it (soak seed 55). So does a
-/// part whose plane the leaf reaches (a pyramid's face piercing the wall
-/// it leans on): there the kernel is singular along the line they meet,
+/// part whose plane cuts through the leaf (a pyramid's face piercing the
+/// wall it leans on; not a part sharing an edge with it, which made the
+/// gallery's global pass 2.5× slower): there the kernel is singular along the line they meet,
 /// and the degree-2 rule gave the wall 77 % too much of that face's light
 /// (soak seed 1).
 fn share_factor(
@@ -534,7 +548,7 @@ fn share_factor(
 ) -> f64 {
     if separated_by(leaf.outline, leaf.centre, source, 4.0) {
         point_polygon(leaf.centre, leaf.normal, source, source_normal)
-    } else if accurate || touches_plane(leaf.outline, source[0], source_normal) {
+    } else if accurate || pierces_plane(leaf.outline, source[0], source_normal) {
         node_to_node(leaf.outline, leaf.normal, source, source_normal).f
     } else {
         polygon_mean(leaf.outline, leaf.normal, |x| {
