@@ -18,6 +18,20 @@
 //! do: the later lies on the earlier) and held to 1 % like the others;
 //! they are also summarised apart.
 //!
+//! Session 11 build, seeds 0..500 at low (478 s on a 2-core machine):
+//! 0 panics, 0 stage errors, none stopped at a budget, 10,409 polygons,
+//! 205,080 leaves, 848,678 elements, VmHWM 37 MB, slowest scene 6.8 s
+//! (seed 363). Energy balance: median 0.18 %, 90th percentile 0.45 %,
+//! **500 of 500 within 1 %** (462 within 0.5 %), worst 0.94 % (seed 16);
+//! the 201 stacked ones: 201 within 1 %. Power lost into contacts (the
+//! part of a leaf under a box's bottom, which sends its light nowhere):
+//! median 0, worst 0.61 % (seed 243), in 73 scenes, from contacts below
+//! `global::CONTACT_SPLIT_AREA`; before the contact splits up to 4.9 %
+//! (seed 69), counted then as back-face light. The changes since session
+//! 10: a closest hit from a covered point stops at the contact, trees are
+//! split around contacts, significant ancestor links and piercing shares
+//! get the adaptive rule, more rays for the heaviest terms.
+//!
 //! Session 10 build, seeds 0..500 at low (401 s on a 2-core machine):
 //! 0 panics, 0 stage errors, none stopped at a budget, 10,409 polygons,
 //! 216,733 leaves, 865,170 elements, VmHWM 37 MB, slowest scene 5.6 s
