@@ -177,14 +177,20 @@ impl<'a> Descent<'a> {
     }
 }
 
+/// The largest distance of a vertex of `points` from the first (at least
+/// the smallest positive number): the scale of the plane tests' tolerances.
+fn extent(points: &[DVec3]) -> f64 {
+    points
+        .iter()
+        .map(|&p| (p - points[0]).length())
+        .fold(0.0, f64::max)
+        .max(f64::MIN_POSITIVE)
+}
+
 /// Whether a vertex of `points` lies on (or behind) the plane through
 /// `origin` with normal `normal`, relative to the polygon's extent.
 fn touches_plane(points: &[DVec3], origin: DVec3, normal: DVec3) -> bool {
-    let extent = points
-        .iter()
-        .map(|&p| (p - points[0]).length())
-        .fold(0.0, f64::max);
-    let eps = 1e-9 * extent.max(f64::MIN_POSITIVE);
+    let eps = 1e-9 * extent(points);
     points.iter().any(|&p| (p - origin).dot(normal) <= eps)
 }
 
@@ -192,11 +198,7 @@ fn touches_plane(points: &[DVec3], origin: DVec3, normal: DVec3) -> bool {
 /// `points` (vertices on both sides, beyond a tolerance relative to their
 /// extent): a polygon piercing another, not one sharing an edge with it.
 fn pierces_plane(points: &[DVec3], origin: DVec3, normal: DVec3) -> bool {
-    let extent = points
-        .iter()
-        .map(|&p| (p - points[0]).length())
-        .fold(0.0, f64::max);
-    let eps = 1e-6 * extent.max(f64::MIN_POSITIVE);
+    let eps = 1e-6 * extent(points);
     let side = |p: DVec3| (p - origin).dot(normal);
     points.iter().any(|&p| side(p) < -eps) && points.iter().any(|&p| side(p) > eps)
 }
