@@ -8,8 +8,9 @@
 use penumbra::geom::{ConvexPolygon2, DVec2, Line2};
 use penumbra::local::{EdgeClass, MeshConstraint, MeshOptions, build_mesh};
 
-/// Splits and clips a polygon by a line, clips a segment, and meshes a
-/// square and the polygon with the constraint segments, all from `data`.
+/// Splits and clips a polygon by a line, clips a segment, intersects the
+/// polygon and a square both ways, and meshes the square and the polygon
+/// with the constraint segments, all from `data`.
 /// Must never panic (errors are fine).
 pub fn exercise(data: &[u8]) {
     let Some((&count, rest)) = data.split_first() else {
@@ -54,6 +55,8 @@ pub fn exercise(data: &[u8]) {
         DVec2::new(1.0, 1.0),
         DVec2::new(-1.0, 1.0),
     ]);
+    let _ = poly.intersection(&square, 1e-9).map(|p| p.area());
+    let _ = square.intersection(&poly, 1e-9).map(|p| p.area());
     let _ = build_mesh(&square, &constraints, &[a, b], &options);
     let _ = build_mesh(&poly, &constraints, &[], &options);
 }

@@ -199,6 +199,24 @@ impl ConvexPolygon2 {
         (keep(left), keep(right))
     }
 
+    /// The part of this polygon inside `other` (convex, counter-clockwise):
+    /// clipped to the left of each of its edges, with [`Self::split`]'s
+    /// `eps`. `None` when they do not overlap by more than a sliver.
+    pub fn intersection(&self, other: &ConvexPolygon2, eps: f64) -> Option<ConvexPolygon2> {
+        let k = other.points.len();
+        if k < 3 {
+            return None;
+        }
+        let mut part = self.clone();
+        for i in 0..k {
+            let Some(line) = Line2::through(other.points[i], other.points[(i + 1) % k]) else {
+                continue;
+            };
+            part = part.clip(&line, eps)?;
+        }
+        Some(part)
+    }
+
     /// Clips the segment `a → b` to the polygon; returns the parameter range
     /// `(t0, t1)` inside, or `None` when the segment misses it.
     pub fn clip_segment(&self, a: DVec2, b: DVec2, eps: f64) -> Option<(f64, f64)> {
@@ -400,6 +418,27 @@ mod tests {
         let (l, r) = (l.unwrap(), r.unwrap());
         assert!((l.area() + r.area() - 1.0).abs() < 1e-14);
         assert!(l.is_convex() && r.is_convex());
+    }
+
+    #[test]
+    fn intersection_of_overlapping_squares() {
+        let moved = ConvexPolygon2::new(
+            square()
+                .points
+                .iter()
+                .map(|&p| p + DVec2::new(0.75, 0.5))
+                .collect(),
+        );
+        let both = square().intersection(&moved, 1e-12).unwrap();
+        assert!((both.area() - 0.125).abs() < 1e-14, "{}", both.area());
+        let far = ConvexPolygon2::new(
+            square()
+                .points
+                .iter()
+                .map(|&p| p + DVec2::new(3.0, 0.0))
+                .collect(),
+        );
+        assert!(square().intersection(&far, 1e-12).is_none());
     }
 
     #[test]

@@ -1,5 +1,5 @@
 //! Property tests of the 2D polygon kernels: splitting conserves area and
-//! convexity, decomposition of simple polygons conserves area with convex
+//! convexity, intersection is symmetric and additive, decomposition of simple polygons conserves area with convex
 //! pieces, and segment clipping stays inside.
 
 use super::polygon::signed_area;
@@ -102,6 +102,32 @@ proptest! {
                 prop_assert!(o == 0.0, "vertex {} dropped", i);
             }
         }
+    }
+
+    #[test]
+    fn intersection_is_convex_symmetric_and_additive(
+        a in convex_polygon(),
+        b in convex_polygon(),
+        p in point(),
+        q in point(),
+    ) {
+        prop_assume!((p - q).length() > 1e-3);
+        let eps = 1e-12 * a.size().max(b.size());
+        let area = |x: Option<ConvexPolygon2>| x.map_or(0.0, |x| x.area());
+        let ab = a.intersection(&b, eps);
+        if let Some(x) = &ab {
+            prop_assert!(x.is_convex(), "{:?}", x);
+        }
+        let (s_ab, s_ba) = (area(ab), area(b.intersection(&a, eps)));
+        let tol = 1e-9 * a.area().max(b.area());
+        prop_assert!(s_ab <= a.area().min(b.area()) + tol);
+        prop_assert!((s_ab - s_ba).abs() <= tol, "{} vs {}", s_ab, s_ba);
+        // Cutting `b` in two cuts its overlap with `a` in two.
+        let line = Line2::through(p, q).unwrap();
+        let (l, r) = b.split(&line, eps);
+        let parts: f64 = [l, r].into_iter().flatten().map(|h| area(a.intersection(&h, eps))).sum();
+        prop_assert!((parts - s_ab).abs() <= tol, "{} vs {}", parts, s_ab);
+        prop_assert!((area(a.intersection(&a, eps)) - a.area()).abs() <= tol);
     }
 
     #[test]

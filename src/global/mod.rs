@@ -270,9 +270,9 @@ impl ToleranceScale {
 
 /// The smallest polygon lying face to face on another, as a fraction of
 /// the other's area, that the hierarchy splits around
-/// ([`Hierarchy::split_contacts`]): a smaller one hides too little of the
-/// leaf under it to matter, and the gallery's floors, with hundreds of
-/// small feet and bases on them, made the global pass 1.7× slower.
+/// ([`Hierarchy::split_contacts`]): a smaller one is accounted for by area
+/// ([`Tree::cover_by_area`]), as splitting around the gallery floors'
+/// hundreds of small feet and bases made its global pass 1.7× slower.
 pub const CONTACT_SPLIT_AREA: f64 = 0.01;
 
 /// The BSP trees of all polygons, indexed by [`PolygonId`].
@@ -305,29 +305,34 @@ impl Hierarchy {
 
     /// Splits every tree around the polygons lying face to face on it
     /// ([`Tracer::contacts`], [`Tree::split_around`]), so that the parts
-    /// they cover are leaves of their own, which gather and send nothing.
-    /// Returns the number of splits.
+    /// they cover are leaves of their own, which gather and send nothing;
+    /// those below [`CONTACT_SPLIT_AREA`] of its area are accounted for by
+    /// area instead ([`Tree::cover_by_area`]). Returns the number of splits.
     pub fn split_contacts(&mut self, scene: &Scene, tracer: &Tracer) -> usize {
         self.trees
             .par_iter_mut()
             .enumerate()
             .map(|(id, t)| {
                 let mut splits = 0;
+                let mut small = Vec::new();
                 for &c in tracer.contacts(id) {
                     let Some(q) = scene.polygons.get(c) else {
                         continue;
                     };
-                    if q.area < CONTACT_SPLIT_AREA * scene.polygons[id].area {
-                        continue;
-                    }
                     let mut points: Vec<DVec2> =
                         q.vertices.iter().map(|&v| t.frame.to_local(v)).collect();
                     // Facing the other way, it winds clockwise in this frame.
                     if ConvexPolygon2::new(points.clone()).area() < 0.0 {
                         points.reverse();
                     }
-                    splits += t.split_around(&ConvexPolygon2::new(points));
+                    let contact = ConvexPolygon2::new(points);
+                    if q.area < CONTACT_SPLIT_AREA * scene.polygons[id].area {
+                        small.push(contact);
+                    } else {
+                        splits += t.split_around(&contact);
+                    }
                 }
+                t.cover_by_area(small);
                 splits
             })
             .sum()

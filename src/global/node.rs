@@ -87,6 +87,17 @@ impl Node {
         self.exposed_area <= 0.0
     }
 
+    /// The fraction of the node's area not covered: what a fully visible
+    /// link to it as a source sees of it (a link's V counts the covered
+    /// part as blocked only when rays estimated it).
+    pub fn exposed_fraction(&self) -> f64 {
+        if self.area > 0.0 {
+            (self.exposed_area / self.area).clamp(0.0, 1.0)
+        } else {
+            1.0
+        }
+    }
+
     /// A visibility `v` averaged over the whole node, over its exposed part
     /// instead: the covered part sees nothing, so v × area / exposed area
     /// (at most 1); `v` itself for a node with nothing or everything
@@ -112,6 +123,11 @@ pub struct Tree {
     /// Node arena; index 0 is the root (the whole polygon). Nodes are only
     /// ever appended.
     pub nodes: Vec<Node>,
+    /// Polygons lying face to face on this one that the tree is not split
+    /// around ([`Tree::cover_by_area`]), in its frame, counter-clockwise:
+    /// every node split from now on leaves the part they cover out of its
+    /// exposed area.
+    pub covers: Vec<ConvexPolygon2>,
 }
 
 impl Tree {
@@ -131,6 +147,7 @@ impl Tree {
             frame,
             eps,
             nodes: vec![root],
+            covers: Vec::new(),
         }
     }
 
@@ -234,13 +251,17 @@ impl Tree {
         // Children start from the parent's radiosity so the oracle has
         // bounds before the next solve; the parts of a covered leaf are
         // covered.
-        let covered = self.nodes[i].is_covered();
+        let parent = &self.nodes[i];
+        let covered = parent.is_covered();
+        let partly = parent.exposed_area < parent.area;
         for c in [&mut l, &mut r] {
-            c.radiosity = self.nodes[i].radiosity;
-            c.b_min = self.nodes[i].radiosity;
-            c.b_max = self.nodes[i].radiosity;
+            c.radiosity = parent.radiosity;
+            c.b_min = parent.radiosity;
+            c.b_max = parent.radiosity;
             if covered {
                 c.exposed_area = 0.0;
+            } else if partly {
+                c.exposed_area = self.exposed_part(&c.region, c.area);
             }
         }
         self.nodes.push(l);
@@ -316,6 +337,56 @@ impl Tree {
         }
         self.update_exposed_areas();
         splits
+    }
+
+    /// Accounts for `contacts` (convex polygons in the tree's frame,
+    /// counter-clockwise, lying face to face on this one) by area alone,
+    /// without splitting around them: each leaf's exposed area, and that of
+    /// every node split from it later, leaves out the part they cover.
+    ///
+    /// A leaf straddling a contact then gathers over, and sends from, its
+    /// exposed part only ([`Node::exposed_visibility`]); with its whole
+    /// area it spread its light over a part that cannot send it on (soak:
+    /// up to 0.61 % of the emitted power lost under contacts below
+    /// [`super::CONTACT_SPLIT_AREA`], the ones not split around).
+    pub fn cover_by_area(&mut self, contacts: Vec<ConvexPolygon2>) {
+        if contacts.is_empty() {
+            return;
+        }
+        self.covers.extend(contacts);
+        let leaves: Vec<NodeIndex> = self.leaves().collect();
+        for leaf in leaves {
+            let n = &self.nodes[leaf as usize];
+            if !n.is_covered() {
+                let exposed = self.exposed_part(&n.region, n.area);
+                self.nodes[leaf as usize].exposed_area = exposed;
+            }
+        }
+        self.update_exposed_areas();
+    }
+
+    /// The area of `region` (of area `area`) outside [`Tree::covers`]: 0
+    /// when the rest is a sliver, `area` when the covered part is one.
+    fn exposed_part(&self, region: &ConvexPolygon2, area: f64) -> f64 {
+        let (lo, hi) = region.bounds();
+        let covered: f64 = self
+            .covers
+            .iter()
+            .filter(|c| {
+                let (clo, chi) = c.bounds();
+                clo.x <= hi.x && clo.y <= hi.y && lo.x <= chi.x && lo.y <= chi.y
+            })
+            .filter_map(|c| region.intersection(c, self.eps))
+            .map(|part| part.area())
+            .sum();
+        let tiny = 1e-9 * area;
+        if covered <= tiny {
+            area
+        } else if area - covered <= tiny {
+            0.0
+        } else {
+            area - covered
+        }
     }
 
     /// Sets every interior node's exposed area to the sum of its children's

@@ -55,6 +55,8 @@ pub(crate) struct SourceView {
     pub b_min: Spectrum,
     pub b_max: Spectrum,
     pub outline: Vec<DVec3>,
+    /// [`super::Node::exposed_fraction`].
+    pub exposed: f64,
 }
 
 /// Read-only state of every tree for one pass.
@@ -79,6 +81,7 @@ impl Snapshot {
                             b_min: n.b_min,
                             b_max: n.b_max,
                             outline: t.world_outline(i as NodeIndex),
+                            exposed: n.exposed_fraction(),
                         }
                     })
                     .collect()

@@ -215,7 +215,8 @@ pub(crate) struct LeafRow {
     pub terms: Vec<(NodeRef, f64)>,
     origins: Vec<Origin>,
     /// The (source node, share) parts of every origin, `Origin::parts`
-    /// indexing into it; the shares of one origin add up to 1.
+    /// indexing into it; the shares of one origin add up to 1 (to the
+    /// source's exposed fraction for a fully visible link, see `descend`).
     parts: Vec<(NodeRef, f64)>,
 }
 
@@ -397,7 +398,9 @@ fn fill_parts(
     for o in &mut row.origins {
         let link = &tree.nodes[o.node as usize].links[o.link as usize];
         o.v = if o.node != i {
+            // Over the leaf's exposed part, like a held link's V.
             leaf_visibility(&receiver, link, o.f, snapshot, descent)
+                .map(|v| tree.nodes[i as usize].exposed_visibility(v))
         } else {
             None
         };
@@ -410,10 +413,11 @@ fn fill_parts(
 }
 
 /// The visibility an origin's term uses: the leaf's own estimate if it
-/// has one, else the link's V, over the exposed part of the node holding
-/// the link when a polygon lying face to face on it covers some of it
-/// (the covered part sees nothing, and no leaf of the exposed part
-/// gathers for it; see `Tree::split_around`).
+/// has one (over its exposed part, see `fill_parts`), else the link's V,
+/// over the exposed part of the node holding the link when a polygon lying
+/// face to face on it covers some of it (the covered part sees nothing,
+/// and no leaf of the exposed part gathers for it; see `Tree::split_around`
+/// and `Tree::cover_by_area`).
 fn origin_visibility(tree: &Tree, o: &Origin, link: &Link) -> f64 {
     if let Some(v) = o.v {
         return v;
@@ -674,6 +678,15 @@ fn descend(
     if parts.len() - first > 1 && total > 0.0 && total.is_finite() {
         for (p, w) in parts[first..].iter_mut().zip(&weights_of_parts) {
             p.1 = w / total;
+        }
+    }
+    // A fully visible link's V took no rays, so it does not know of the
+    // parts of its source a polygon lying face to face on it covers (a ray
+    // there is blocked at the contact); its radiosity is that of the
+    // exposed part, so the covered part is left out here.
+    if link.visibility == Visibility::Full {
+        for p in &mut parts[first..] {
+            p.1 *= snapshot.view(p.0).exposed;
         }
     }
 }

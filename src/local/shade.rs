@@ -172,8 +172,15 @@ impl<'a> Shader<'a> {
     fn averaged_term(&self, l: &Link) -> Option<Spectrum> {
         let node = self.global.hierarchy.node(l.source)?;
         let (rho, threshold) = self.descent_scale(l);
+        // The exposed part only when V knows nothing of it (see
+        // `Shader::transfer`).
+        let seen = if l.visibility == Visibility::Full {
+            node.exposed_fraction()
+        } else {
+            1.0
+        };
         (self.smooth(l) && rho * l.f_max * (node.b_max - node.b_min).max_channel() <= threshold)
-            .then(|| node.radiosity * l.f)
+            .then(|| node.radiosity * (l.f * seen))
     }
 
     /// The method.
@@ -357,8 +364,18 @@ impl<'a> Shader<'a> {
         let Some((f, children)) = visit(l.source.node) else {
             return Spectrum::ZERO;
         };
+        // Of a fully visible link's source, the exposed part only (see
+        // `Shader::transfer`).
+        let radiosity = |i: NodeIndex| {
+            let node = &tree.nodes[i as usize];
+            if l.visibility == Visibility::Full {
+                node.radiosity * node.exposed_fraction()
+            } else {
+                node.radiosity
+            }
+        };
         let Some([a, b]) = children else {
-            return tree.nodes[l.source.node as usize].radiosity * (f * v);
+            return radiosity(l.source.node) * (f * v);
         };
         // (part, its point factor)
         let mut parts: Vec<(NodeIndex, f64)> = Vec::new();
@@ -373,7 +390,6 @@ impl<'a> Shader<'a> {
                 None => {}
             }
         }
-        let radiosity = |i: NodeIndex| tree.nodes[i as usize].radiosity;
         let plain = || {
             parts
                 .iter()
@@ -452,6 +468,26 @@ impl<'a> Shader<'a> {
     }
 
     fn transfer(&self, l: &Link, x: DVec3, n: DVec3, exact: bool) -> Option<Transfer> {
+        let t = self.transfer_to_source(l, x, n, exact)?;
+        // The source node's radiosity is its exposed part's. Exact
+        // visibility drops occluders in the source's plane, and a fully
+        // visible link took no rays, so neither knows of a polygon lying
+        // face to face on the source (`Tree::cover_by_area`); a stored V
+        // from rays does (a ray into the covered part is blocked there).
+        let covered = exact || l.visibility == Visibility::Full;
+        let k = match self.global.hierarchy.node(l.source) {
+            Some(node) if covered => node.exposed_fraction(),
+            _ => 1.0,
+        };
+        Some(Transfer {
+            fv: t.fv * k,
+            v: t.v * k,
+            ..t
+        })
+    }
+
+    /// [`Shader::transfer`] over the whole source node.
+    fn transfer_to_source(&self, l: &Link, x: DVec3, n: DVec3, exact: bool) -> Option<Transfer> {
         if exact && l.visibility == Visibility::Full {
             // The global pass found no candidate occluder in the shaft from
             // the whole receiver node to the source node, and x lies in the

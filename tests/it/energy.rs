@@ -48,10 +48,11 @@ pub struct Balance {
     /// Power reaching back faces (traced; zero for the opening estimate).
     pub back: Spectrum,
     /// Power leaving the parts of leaves that lie under a polygon in
-    /// contact (a box's bottom on the floor), absorbed there ungathered
-    /// (traced; see [`trace_balance`]). It is what a leaf's constant
-    /// radiosity spreads over its covered part: a discretisation loss, not
-    /// an imbalance.
+    /// contact (a box's bottom on the floor), absorbed there ungathered,
+    /// beyond what the leaves' exposed areas leave out (traced; see
+    /// [`trace_balance`]; its noise may make it negative). It is what a
+    /// leaf's constant radiosity spreads over a covered part it does not
+    /// know of: a discretisation loss, not an imbalance.
     pub contact: Spectrum,
     /// Power leaving the scene.
     pub escaped: Spectrum,
@@ -102,11 +103,14 @@ pub fn leaf_powers(scene: &Scene, g: &GlobalSolution) -> Balance {
             let n = &tree.nodes[leaf as usize];
             for c in 0..3 {
                 let (rho, e, bl) = (m.reflectance[c], m.emission[c], n.radiosity[c]);
-                b.emitted.0[c] += e * n.area;
-                b.absorbed.0[c] += (1.0 - rho) / rho * (bl - e) * n.area;
-                b.leaving.0[c] += bl * n.area;
-                b.incident.0[c] += (bl - e) / rho * n.area;
-                b.incident_per_polygon[id].0[c] += (bl - e) / rho * n.area;
+                // Over the exposed part: under a polygon lying face to face
+                // on it nothing arrives or leaves (see `trace_balance`).
+                let a = n.exposed_area;
+                b.emitted.0[c] += e * a;
+                b.absorbed.0[c] += (1.0 - rho) / rho * (bl - e) * a;
+                b.leaving.0[c] += bl * a;
+                b.incident.0[c] += (bl - e) / rho * a;
+                b.incident_per_polygon[id].0[c] += (bl - e) / rho * a;
             }
         }
     }
@@ -166,7 +170,7 @@ pub fn escaped_to_opening(
             let f = fine_mean(&outline, n, 3, &|x| {
                 point_polygon(x, n, opening, opening_normal)
             });
-            node.radiosity * (node.area * f)
+            node.radiosity * (node.exposed_area * f)
         })
         .collect();
     for s in per_leaf {
@@ -191,7 +195,7 @@ pub fn trace_balance(scene: &Scene, tracer: &Tracer, g: &GlobalSolution, rays: u
             let tree = g.tree(id).unwrap();
             tree.leaves().map(move |l| {
                 let n = &tree.nodes[l as usize];
-                (id, l, n.radiosity.max_channel() * n.area)
+                (id, l, n.radiosity.max_channel() * n.exposed_area)
             })
         })
         .collect();
@@ -245,6 +249,9 @@ pub fn trace_balance(scene: &Scene, tracer: &Tracer, g: &GlobalSolution, rays: u
                     Some(_) => back += 1,
                 }
             }
+            // The rays start all over the leaf, so those from its covered
+            // part (straight into the contact) carry what the solver says
+            // is not there: B × (area − exposed area) is taken off below.
             let w = node.area / count as f64;
             let hits = hits
                 .into_iter()
@@ -255,7 +262,7 @@ pub fn trace_balance(scene: &Scene, tracer: &Tracer, g: &GlobalSolution, rays: u
                     node.radiosity * (w * esc as f64),
                     node.radiosity * (w * back as f64),
                     node.radiosity * (w * front as f64),
-                    node.radiosity * (w * contact as f64),
+                    node.radiosity * (w * contact as f64 - (node.area - node.exposed_area)),
                 ],
                 hits,
             )
@@ -534,6 +541,63 @@ fn lamp_room(
     let opts = GlobalOptions::with_accuracy(Accuracy::Medium);
     let g = global_pass(&s, &tracer, Some(&d), &opts, &c).unwrap();
     (s, room, tracer, d, g)
+}
+
+/// A floor leaf straddling a small box bottom (0.75 % of the floor, below
+/// `global::CONTACT_SPLIT_AREA`, so not split around) gathers over and
+/// sends from its exposed part only: the light traced from its covered
+/// part is what its exposed area leaves out, not a loss.
+#[test]
+fn a_leaf_under_a_small_contact_loses_nothing_there() {
+    let v = DVec3::new;
+    let mut s = Scene::new();
+    let floor = s
+        .add_quad(
+            v(0.0, 0.0, 0.0),
+            v(0.0, 0.0, 4.0),
+            v(4.0, 0.0, 0.0),
+            material(0.8, 0.0),
+        )
+        .unwrap();
+    // A 0.3 × 0.4 box bottom lying on the floor, facing down.
+    let bottom = s
+        .add_quad(
+            v(1.85, 0.0, 1.8),
+            v(0.3, 0.0, 0.0),
+            v(0.0, 0.0, 0.4),
+            material(0.5, 0.0),
+        )
+        .unwrap();
+    assert!(s.polygons[bottom].normal().y < 0.0);
+    s.add_quad(
+        v(1.0, 1.0, 1.0),
+        v(2.0, 0.0, 0.0),
+        v(0.0, 0.0, 2.0),
+        material(0.1, 1.0),
+    )
+    .unwrap();
+    let tracer = Tracer::new(&s);
+    assert_eq!(tracer.contacts(floor), &[bottom]);
+    let g = solve(&s, &tracer, Accuracy::Medium);
+    let tree = g.tree(floor).unwrap();
+    let (mut exposed, mut left_out) = (0.0, 0.0);
+    for l in tree.leaves() {
+        let n = &tree.nodes[l as usize];
+        exposed += n.exposed_area;
+        left_out += n.radiosity[0] * (n.area - n.exposed_area);
+    }
+    assert!((exposed - (16.0 - 0.12)).abs() < 1e-9, "{exposed}");
+    let b = trace_balance(&s, &tracer, &g, 400_000);
+    // What the leaves would lose under the bottom with their whole area:
+    // the size of the effect the test must see.
+    let emitted = b.emitted[0];
+    assert!(left_out > 2e-3 * emitted, "{left_out} of {emitted}");
+    assert!(
+        b.contact[0].abs() < 2e-4 * emitted,
+        "contact {} of {emitted} (left out {left_out})",
+        b.contact[0]
+    );
+    assert!(b.error() < 5e-3, "{}: {b:?}", b.error());
 }
 
 /// Method B (D's secondary links) does not light the floor under a box:

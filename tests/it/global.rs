@@ -535,6 +535,61 @@ fn split_around_a_contact_leaves_every_leaf_inside_or_outside_it() {
 }
 
 #[test]
+fn cover_by_area_leaves_the_covered_part_out_of_every_leaf_split_later() {
+    let mut s = Scene::new();
+    s.add_quad(DVec3::ZERO, DVec3::X, DVec3::Y, grey(0.5))
+        .unwrap();
+    let (square, _) = square_and_contact();
+    // Off the lines of the regular splits below: 1.2 × 1.8.
+    let p = |x: f64, y: f64| DVec2::new(x, y);
+    let contact = ConvexPolygon2::new(vec![p(1.1, 0.9), p(2.3, 0.9), p(2.3, 2.7), p(1.1, 2.7)]);
+    let mut t = Tree::new(0, s.polygons[0].frame, square, &[]);
+    t.cover_by_area(vec![contact.clone()]);
+    assert!(t.nodes[0].is_leaf(), "no splits");
+    assert!((t.nodes[0].exposed_area - 13.84).abs() < 1e-12);
+    // Six levels of regular splits (64 leaves, some inside the rectangle,
+    // some outside, some across its edges).
+    for _ in 0..6 {
+        let leaves: Vec<_> = t.leaves().collect();
+        for l in leaves {
+            assert!(t.subdivide(l, 0.0, Subdivision::Regular));
+        }
+    }
+    // Each leaf's covered part against a count of grid points: 400 × 400
+    // cell centres over the square, each 1e-4 m².
+    let (mut inside, mut straddling, mut total) = (0, 0, 0.0);
+    for l in t.leaves() {
+        let n = &t.nodes[l as usize];
+        let cell = 4.0 / 400.0;
+        let mut hidden = 0usize;
+        for i in 0..400 {
+            for j in 0..400 {
+                let q = DVec2::new((i as f64 + 0.5) * cell, (j as f64 + 0.5) * cell);
+                if n.region.contains(q, 0.0) && contact.contains(q, 0.0) {
+                    hidden += 1;
+                }
+            }
+        }
+        let counted = hidden as f64 * cell * cell;
+        let covered = n.area - n.exposed_area;
+        assert!(
+            (covered - counted).abs() < 0.02 * n.area.max(1e-3) + 4.0 * cell * n.area.sqrt(),
+            "leaf {l}: covered {covered}, counted {counted}, area {}",
+            n.area
+        );
+        if n.is_covered() {
+            inside += 1;
+        } else if covered > 0.0 {
+            straddling += 1;
+        }
+        total += n.exposed_area;
+    }
+    assert!(inside > 0 && straddling > 0, "{inside} {straddling}");
+    assert!((total - 13.84).abs() < 1e-9, "{total}");
+    assert!((t.nodes[0].exposed_area - 13.84).abs() < 1e-12);
+}
+
+#[test]
 fn the_floor_under_a_box_bottom_gathers_nothing_and_the_rest_does_not_share_it() {
     // A 4 × 4 floor facing up, a box's 1 × 2 bottom lying on it facing
     // down, and a lamp over the whole floor.

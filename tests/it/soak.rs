@@ -316,8 +316,9 @@ struct Outcome {
     /// `Scene::stack_coincident` stacked (or, with `SOAK_NO_STACK`, left
     /// lighting both copies); also summarised apart.
     coincident: bool,
-    /// Power lost into contacts over emitted power (the worst channel; see
-    /// `Balance::contact`).
+    /// Power lost into contacts over emitted power, in magnitude (the
+    /// worst channel; see `Balance::contact`, whose ray noise may make it
+    /// negative).
     contact_loss: f64,
     seconds: f64,
 }
@@ -435,7 +436,7 @@ fn run_scene(seed: u64) -> Result<Outcome, String> {
         energy_error: Some(bal.error()),
         contact_loss: (0..3)
             .filter(|&c| bal.emitted[c] > 0.0)
-            .map(|c| bal.contact[c] / bal.emitted[c])
+            .map(|c| (bal.contact[c] / bal.emitted[c]).abs())
             .fold(0.0, f64::max),
         coincident: !scene.coincident_overlaps().is_empty() || !scene.stacked.is_empty(),
         energy_detail: format!(
@@ -579,14 +580,14 @@ fn soak_random_scenes_through_the_whole_pipeline() {
     contact_loss.sort_by(f64::total_cmp);
     eprintln!(
         "soak: power lost into contacts (leaves partly under a box's bottom), of emitted: \
-         median {:.2e}, worst {:.2e} (seed {}), {} scenes above 0",
+         median {:.2e}, worst {:.2e} (seed {}), {} scenes above 1e-4",
         contact_loss
             .get(contact_loss.len() / 2)
             .copied()
             .unwrap_or(0.0),
         worst_contact.0,
         worst_contact.1,
-        contact_loss.iter().filter(|&&l| l > 0.0).count()
+        contact_loss.iter().filter(|&&l| l > 1e-4).count()
     );
     eprintln!(
         "soak: {count} scenes (seeds {first}..{}) in {:.1} s; {polygons} polygons, {leaves} leaves, \
