@@ -367,9 +367,12 @@ impl Tree {
 
     /// The area of `region` (of area `area`) outside [`Tree::covers`]: 0
     /// when the rest is a sliver, `area` when the covered part is one.
+    /// Covers overlapping each other (two boxes standing in each other)
+    /// are counted once where two overlap (inclusion–exclusion to the
+    /// second order).
     fn exposed_part(&self, region: &ConvexPolygon2, area: f64) -> f64 {
         let (lo, hi) = region.bounds();
-        let covered: f64 = self
+        let parts: Vec<ConvexPolygon2> = self
             .covers
             .iter()
             .filter(|c| {
@@ -377,8 +380,13 @@ impl Tree {
                 clo.x <= hi.x && clo.y <= hi.y && lo.x <= chi.x && lo.y <= chi.y
             })
             .filter_map(|c| region.intersection(c, self.eps))
-            .map(|part| part.area())
-            .sum();
+            .collect();
+        let mut covered: f64 = parts.iter().map(ConvexPolygon2::area).sum();
+        for (i, a) in parts.iter().enumerate() {
+            for b in &parts[i + 1..] {
+                covered -= a.intersection(b, self.eps).map_or(0.0, |x| x.area());
+            }
+        }
         let tiny = 1e-9 * area;
         if covered <= tiny {
             area

@@ -544,7 +544,8 @@ fn cover_by_area_leaves_the_covered_part_out_of_every_leaf_split_later() {
     let p = |x: f64, y: f64| DVec2::new(x, y);
     let contact = ConvexPolygon2::new(vec![p(1.1, 0.9), p(2.3, 0.9), p(2.3, 2.7), p(1.1, 2.7)]);
     let mut t = Tree::new(0, s.polygons[0].frame, square, &[]);
-    t.cover_by_area(vec![contact.clone()]);
+    // Given twice (two boxes standing in each other), counted once.
+    t.cover_by_area(vec![contact.clone(), contact.clone()]);
     assert!(t.nodes[0].is_leaf(), "no splits");
     assert!((t.nodes[0].exposed_area - 13.84).abs() < 1e-12);
     // Six levels of regular splits (64 leaves, some inside the rectangle,
