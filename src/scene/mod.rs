@@ -461,7 +461,7 @@ impl Scene {
         material: Material,
     ) -> Vec<PolygonId> {
         let first = self.polygons.len();
-        for verts in &pieces.pieces[range] {
+        for verts in pieces.pieces.get(range).unwrap_or_default() {
             self.polygons
                 .push(Polygon::from_convex(verts.clone(), material));
         }
@@ -571,7 +571,14 @@ pub fn convex_pieces(points: &[DVec3]) -> Result<ConvexPieces, SceneError> {
     if !simple_ring(&flat) {
         return Err(SceneError::SelfIntersecting);
     }
-    let pieces = convex_decompose(&flat).ok_or(SceneError::SelfIntersecting)?;
+    let mut pieces = convex_decompose(&flat).ok_or(SceneError::SelfIntersecting)?;
+    // A ring thin at its scale (one vertex 1e11 away from the others, which
+    // the straight-angle pass then nearly empties) can decompose into
+    // nothing: degenerate, not a face of no pieces (fuzz crash 0538890a).
+    pieces.retain(|idx| idx.len() >= 3);
+    if pieces.is_empty() {
+        return Err(SceneError::Degenerate);
+    }
     if planar {
         if pieces.len() == 1 {
             let mut verts = ring;

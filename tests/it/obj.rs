@@ -4,7 +4,7 @@
 use penumbra::geom::{DVec3, newell_normal};
 use penumbra::scene::obj::{ObjError, load_obj, load_obj_from_str};
 use penumbra::scene::{MAX_FACE_VERTICES, Material, Scene, SceneError, Spectrum};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 fn data(name: &str) -> PathBuf {
     PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data")).join(name)
@@ -461,6 +461,34 @@ fn hostile_snippets_do_not_panic() {
         let r = std::panic::catch_unwind(|| load_obj_from_str(s, Some("Ke 1 2\nKd\n"), "h"));
         assert!(r.is_ok(), "{s:?} panicked");
     }
+}
+
+/// Fuzz crash 0538890a (the `obj_import` target, session 12): a face
+/// whose vertex lies 1e11 away from the others reads as planar at that
+/// size, and straight-angle removal left a ring the convex decomposition
+/// returned no pieces for; the importer then indexed the first piece of
+/// none. Such a face is degenerate: skipped with a diagnostic.
+#[test]
+fn a_face_with_no_convex_piece_is_skipped_not_a_panic() {
+    let obj = "v 0 0 0\nv 2 0 0\nv 1 2 0\nv 0 1 0\nv 0 0 99999909991\nv 1 0 1\n\
+               f 2 2 6 5 4 3 2\nf 1 2 3\n";
+    let r = std::panic::catch_unwind(|| load_obj_from_str(obj, None, "crash"));
+    let loaded = r.expect("no panic");
+    if let Ok(l) = loaded {
+        assert!(
+            l.polygons.iter().all(|p| p.vertices.len() >= 3),
+            "{:?}",
+            l.polygons
+        );
+    }
+    let bytes = std::fs::read(
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("fuzz/corpus/obj_import/crash-0538890a4a015a9c651a6778d6237b95455fb937"),
+    )
+    .unwrap();
+    let text = String::from_utf8_lossy(&bytes);
+    let r = std::panic::catch_unwind(|| load_obj_from_str(&text, None, "crash"));
+    assert!(r.is_ok(), "the fuzz input panicked");
 }
 
 // ---------------------------------------------------------------- scene level
