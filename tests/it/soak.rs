@@ -18,17 +18,17 @@
 //! do: the later lies on the earlier) and held to 1 % like the others;
 //! they are also summarised apart.
 //!
-//! Session 12 build, seeds 0..500 at low (587 s on a 2-core machine, a
+//! Session 12 build, seeds 0..500 at low (414 s on a 2-core machine, a
 //! fuzzer running beside it): 0 panics, 0 stage errors, none stopped at a
-//! budget, 10,409 polygons, 205,031 leaves, 848,517 elements, VmHWM 36 MB.
+//! budget, 10,409 polygons, 205,031 leaves, 848,517 elements, VmHWM 36 MB,
+//! slowest scene 5.5 s (seed 151).
 //! Energy balance: median 0.18 %, 90th percentile 0.45 %, **500 of 500
 //! within 1 %** (465 within 0.5 %), worst 0.94 % (seed 16); the 201
 //! stacked ones: 201 within 1 %. Power lost into contacts: worst 0.08 %
 //! (seed 277), 15 scenes above 1e-4 (session 11: worst 0.61 %, 73 scenes
 //! above 0). The change: contacts below `global::CONTACT_SPLIT_AREA` are
 //! left out of the exposed area of the leaves they cover
-//! (`Tree::cover_by_area`) instead of ignored. The slowest scene took
-//! 26.9 s (seed 35) in this run and takes 2.5 s alone: the fuzzer's build.
+//! (`Tree::cover_by_area`) instead of ignored.
 //!
 //! Session 11 build, seeds 0..500 at low (478 s on a 2-core machine):
 //! 0 panics, 0 stage errors, none stopped at a budget, 10,409 polygons,
