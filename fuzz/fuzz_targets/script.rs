@@ -7,7 +7,7 @@
 //! fuzz run -s none script -- -dict=script.dict` on stable. The corpus's
 //! `seed_pipeline_*` scripts and the dictionary of API names take the
 //! mutations through the whole pipeline (discontinuities, both passes,
-//! every method, renders, meshes, CSV, OBJ import): before them no input
+//! every method, renders, meshes, CSV, OBJ import, modules, error paths): before them no input
 //! reached the solver, and the corpus covered 19,360 edges; with them
 //! 36,308 within three minutes. The same check runs with the test suite as the
 //! proptest `reliability::fuzz_like::scripts_never_panic_or_escape`.
@@ -23,6 +23,17 @@ fn context() -> &'static (std::path::PathBuf, ScriptContext) {
         let root = std::env::temp_dir().join(format!("penumbra-fuzz-{}", std::process::id()));
         let work = root.join("work");
         std::fs::create_dir_all(&work).expect("a temporary folder");
+        // Modules resolve only inside the script's folder, which a sandboxed
+        // script cannot write to: without these two no input could reach
+        // the resolver (`import "lib" as m;`, and a cycle that must be
+        // refused, `import "cycle" as c;`).
+        std::fs::write(
+            work.join("lib.rhai"),
+            "export const K = 3;\nfn twice(x) { x * 2 }\n",
+        )
+        .expect("a module file");
+        std::fs::write(work.join("cycle.rhai"), "import \"cycle\" as c;\n")
+            .expect("a module file");
         let settings = Settings {
             out_dir: Some(root.join("out")),
             quiet: true,
