@@ -773,6 +773,12 @@ impl RaySample {
     }
 }
 
+/// Most rays one visibility estimate may cast: a 256 × 256 stratification.
+/// The noise at 65,536 rays (at most ±0.002 on V) is far below any tolerance, and
+/// the bound keeps the strata count within `u32` (an unbounded count wrapped
+/// to 0 strata and divided by zero).
+pub const MAX_VISIBILITY_RAYS: u32 = 65_536;
+
 /// `rays` stratified rays between two nodes, ignoring the two nodes' own
 /// polygons, each weighted by an estimate of π F(x → source) at its
 /// receiver point x.
@@ -806,7 +812,7 @@ pub fn ray_visibility(
     seed: u64,
 ) -> RaySample {
     let ignore = [receiver.polygon, source.polygon];
-    let n = rays.max(1);
+    let n = rays.clamp(1, MAX_VISIBILITY_RAYS);
     let mut rng = SplitMix64::new(seed);
     let side = (n as f64).sqrt().ceil().max(1.0) as u32;
     let strata = side * side;

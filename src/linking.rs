@@ -11,7 +11,7 @@
 //! are dropped.
 
 use crate::control::Control;
-use crate::formfactor::{Visibility, node_to_node_pair};
+use crate::formfactor::{MAX_VISIBILITY_RAYS, Visibility, node_to_node_pair};
 use crate::geom::DVec3;
 use crate::global::{
     GlobalError, Link, LinkEnd, NodeRef, SIGNIFICANT_POWER, estimate_visibility, ray_boost,
@@ -109,10 +109,13 @@ pub fn initial_links(
     control: &Control,
 ) -> Result<InitialLinks, GlobalError> {
     let start = Instant::now();
-    if options.visibility_rays == 0 {
+    if !(1..=MAX_VISIBILITY_RAYS).contains(&options.visibility_rays) {
         return Err(GlobalError::InvalidOption {
             name: "visibility_rays",
-            message: "expected at least 1 ray".into(),
+            message: format!(
+                "expected 1 to {MAX_VISIBILITY_RAYS} rays, got {}",
+                options.visibility_rays
+            ),
         });
     }
     if !(options.cull_threshold >= 0.0 && options.cull_threshold.is_finite()) {

@@ -295,10 +295,15 @@ pub fn convex_decompose(points: &[DVec2]) -> Option<Vec<Vec<usize>>> {
     let mut ring: Vec<usize> = (0..n).collect();
     let mut tris: Vec<[usize; 3]> = Vec::with_capacity(n - 2);
     let mut guard = 0usize;
+    // The search resumes where the last ear was cut: the vertices before it
+    // were no ears then and, but for its neighbour, are none now. Restarting
+    // at 0 scanned them again for every ear, O(n³) on faces whose ears all
+    // lie late in the ring.
+    let mut start = 0usize;
     while ring.len() > 3 {
         let m = ring.len();
         let mut found = false;
-        for i in 0..m {
+        for i in (start.min(m - 1)..m).chain(0..start.min(m - 1)) {
             let (ia, ib, ic) = (ring[(i + m - 1) % m], ring[i], ring[(i + 1) % m]);
             let (a, b, c) = (points[ia], points[ib], points[ic]);
             if orient2d(a, b, c) <= 0.0 {
@@ -316,6 +321,7 @@ pub fn convex_decompose(points: &[DVec2]) -> Option<Vec<Vec<usize>>> {
             }
             tris.push([ia, ib, ic]);
             ring.remove(i);
+            start = i.saturating_sub(1);
             found = true;
             break;
         }

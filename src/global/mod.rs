@@ -42,6 +42,7 @@ pub use stats::GlobalStats;
 
 use crate::control::{Cancelled, Control};
 use crate::disc::DiscontinuitySet;
+use crate::formfactor::MAX_VISIBILITY_RAYS;
 use crate::geom::{ConvexPolygon2, DVec2};
 use crate::linking::{InitialLinks, LinkingOptions, initial_links};
 use crate::scene::{PolygonId, Scene, Spectrum};
@@ -218,8 +219,16 @@ impl GlobalOptions {
         {
             return bad("min_area", format!("expected a finite value ≥ 0, got {a}"));
         }
-        if self.visibility_rays == 0 {
-            return bad("visibility_rays", "expected at least 1".into());
+        for (name, rays) in [
+            ("visibility_rays", self.visibility_rays),
+            ("final_visibility_rays", self.final_visibility_rays),
+        ] {
+            if rays > MAX_VISIBILITY_RAYS || (rays == 0 && name == "visibility_rays") {
+                return bad(
+                    name,
+                    format!("expected 1 to {MAX_VISIBILITY_RAYS} rays, got {rays}"),
+                );
+            }
         }
         if self.max_iterations == 0 || self.max_sweeps == 0 {
             return bad(

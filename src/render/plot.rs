@@ -90,6 +90,15 @@ pub enum PlotError {
     /// log axis).
     #[error("nothing to plot: {0}")]
     Empty(String),
+    /// Values an axis cannot span (beyond ±1e300; on a log axis, outside
+    /// 1e-300..1e300 or over more than 300 decades).
+    #[error("cannot plot the {axis} axis: {message}")]
+    Range {
+        /// "x" or "y".
+        axis: String,
+        /// The values and what the axis takes.
+        message: String,
+    },
     /// Size out of range.
     #[error("plot size {width}×{height}; expected 64..={MAX_PLOT_SIDE} on each side")]
     Size {
@@ -123,25 +132,56 @@ const PALETTE: [RGBColor; 6] = [
 
 type Points = Vec<(String, Vec<(f64, f64)>)>;
 
-fn range(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
+/// Largest magnitude a plotted value may have (and, on a log axis, the
+/// largest ratio of two): the axis range and its padding must stay finite,
+/// or plotters' tick search never ends (a log axis over 1e-300..1e300
+/// looped for usize::MAX steps).
+const MAX_PLOT_MAGNITUDE: f64 = 1e300;
+
+/// The padded axis range of `values` (finite, positive on log axes).
+fn range(
+    values: impl Iterator<Item = f64>,
+    log: bool,
+    axis: &str,
+) -> Result<(f64, f64), PlotError> {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for v in values {
         lo = lo.min(v);
         hi = hi.max(v);
     }
+    let out_of_range = |what: String| PlotError::Range {
+        axis: axis.to_string(),
+        message: what,
+    };
     if log {
-        if hi <= lo * 1.000_001 {
-            return (lo / 2.0, hi * 2.0);
+        // plotters counts a log axis's decades as ln(end / start): over more
+        // than 308 decades that ratio is infinite and its tick loop runs
+        // for usize::MAX steps.
+        if lo < 1.0 / MAX_PLOT_MAGNITUDE || hi > MAX_PLOT_MAGNITUDE || hi / lo > MAX_PLOT_MAGNITUDE
+        {
+            return Err(out_of_range(format!(
+                "values {lo:e}..{hi:e}; a log axis takes 1e-300..1e300 and at most 300 decades"
+            )));
         }
-        (lo / 1.1, hi * 1.1)
-    } else {
-        let pad = if hi > lo {
-            0.05 * (hi - lo)
-        } else {
-            0.5 * lo.abs().max(1.0)
-        };
-        (lo - pad, hi + pad)
+        if hi <= lo * 1.000_001 {
+            return Ok((lo / 2.0, hi * 2.0));
+        }
+        return Ok((lo / 1.1, hi * 1.1));
     }
+    let magnitude = lo.abs().max(hi.abs());
+    if magnitude > MAX_PLOT_MAGNITUDE {
+        return Err(out_of_range(format!(
+            "values {lo:e}..{hi:e}; a linear axis takes magnitudes up to 1e300"
+        )));
+    }
+    // A span of a few ulps of the values is rounding, not data: draw it as
+    // the flat line it is rather than ticks at the 16th digit.
+    let pad = if hi - lo > 1e-12 * magnitude {
+        0.05 * (hi - lo)
+    } else {
+        0.5 * magnitude.max(1.0)
+    };
+    Ok((lo - pad, hi + pad))
 }
 
 macro_rules! draw_chart {
@@ -240,8 +280,8 @@ pub fn plot_rgb(spec: &PlotSpec) -> Result<Vec<u8>, PlotError> {
         return Err(PlotError::Draw("the bundled font failed to load".into()));
     }
     let all = || points.iter().flat_map(|(_, p)| p.iter());
-    let (x0, x1) = range(all().map(|p| p.0), spec.log_x);
-    let (y0, y1) = range(all().map(|p| p.1), spec.log_y);
+    let (x0, x1) = range(all().map(|p| p.0), spec.log_x, "x")?;
+    let (y0, y1) = range(all().map(|p| p.1), spec.log_y, "y")?;
     let mut buf = vec![0u8; w as usize * h as usize * 3];
     {
         let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();

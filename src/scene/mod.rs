@@ -169,6 +169,18 @@ pub enum SceneError {
         /// The limit.
         limit: usize,
     },
+    /// A non-convex face with more vertices than
+    /// [`MAX_NONCONVEX_FACE_VERTICES`].
+    #[error(
+        "a non-convex polygon may have at most {limit} vertices (splitting it into convex \
+         pieces takes time quadratic in them), got {count}; split it into smaller faces"
+    )]
+    TooManyNonConvexVertices {
+        /// Vertices given (after removing repeated and straight ones).
+        count: usize,
+        /// The limit.
+        limit: usize,
+    },
     /// A NaN or infinite coordinate.
     #[error("vertex {index} has a non-finite coordinate {value:?}")]
     NonFinite {
@@ -202,10 +214,32 @@ pub enum SceneError {
     /// The scene holds more polygons than allowed.
     #[error("the scene may hold at most {0} polygons")]
     TooManyPolygons(usize),
+    /// The coincident-overlap search ([`Scene::coincident_overlaps`]) ran
+    /// over its budget: many polygons lie on one another in one plane.
+    #[error(
+        "more than {limit} {what} among coincident polygons in one plane \
+         (polygons {a} and {b} among them); a model of surfaces has few: \
+         remove the duplicated faces"
+    )]
+    TooManyCoincident {
+        /// What ran over: "overlapping pairs" or "pair tests".
+        what: &'static str,
+        /// The budget.
+        limit: usize,
+        /// One polygon of the plane.
+        a: PolygonId,
+        /// Another.
+        b: PolygonId,
+    },
 }
 
 /// Most vertices accepted in one input face.
 pub const MAX_FACE_VERTICES: usize = 100_000;
+/// Most vertices of one non-convex face: its simplicity test and its
+/// split into convex pieces take O(n²) time, 3.9 s for a 20,000-vertex
+/// star (2 cores) and an extrapolated 1.5 minutes at [`MAX_FACE_VERTICES`],
+/// with no way to cancel.
+pub const MAX_NONCONVEX_FACE_VERTICES: usize = 20_000;
 /// Most polygons in one scene (a budget against runaway scripts).
 pub const MAX_POLYGONS: usize = 4_000_000;
 
@@ -233,6 +267,21 @@ pub struct Scene {
 /// epsilon, so every shadow ray from beneath meets it, and far below what
 /// a picture or a measurement can show (10 µm in a 10 m room).
 pub const STACK_LIFT: f64 = 1e-6;
+
+/// Pairs of coincident polygons whose bounds overlap that one
+/// [`Scene::coincident_overlaps`] search may clip: this many per polygon of
+/// the scene, plus [`COINCIDENT_PAIRS_BASE`]. A triangulated floor clips a
+/// few per triangle and a rug or poster one; 50,000 copies of one face are
+/// 1.25e9 pairs, which filled 20 GB before this bound.
+pub const COINCIDENT_PAIRS_PER_POLYGON: usize = 16;
+/// See [`COINCIDENT_PAIRS_PER_POLYGON`].
+pub const COINCIDENT_PAIRS_BASE: usize = 100_000;
+/// Pair tests (bounds compared) one search may make: this many per polygon,
+/// plus [`COINCIDENT_TESTS_BASE`]. A grid keeps a tiled floor near a few
+/// tests per tile, so only polygons piled on one another use this up.
+pub const COINCIDENT_TESTS_PER_POLYGON: usize = 64;
+/// See [`COINCIDENT_TESTS_PER_POLYGON`].
+pub const COINCIDENT_TESTS_BASE: usize = 200_000_000;
 
 /// Most rounds of [`Scene::stack_coincident`] (a stack of this many
 /// coincident polygons; deeper ones keep z-fighting).
@@ -301,8 +350,13 @@ impl Scene {
     ///
     /// Planes are bucketed by quantised normal (1e-6) and offset (1e-9 of
     /// the scene size); a pair straddling a bucket boundary is missed, which
-    /// costs only the warning.
-    pub fn coincident_overlaps(&self) -> Vec<(PolygonId, PolygonId)> {
+    /// costs only the warning. Within a plane a grid of about one cell per
+    /// polygon finds the pairs whose bounds overlap, so a tiled floor costs
+    /// a few tests per tile; polygons piled on one another cost a test per
+    /// pair, and past the budgets of [`COINCIDENT_PAIRS_PER_POLYGON`] and
+    /// [`COINCIDENT_TESTS_PER_POLYGON`] the search fails with
+    /// [`SceneError::TooManyCoincident`].
+    pub fn coincident_overlaps(&self) -> Result<Vec<(PolygonId, PolygonId)>, SceneError> {
         let size = self.size();
         let key = |i: PolygonId| {
             let p = &self.polygons[i];
@@ -318,35 +372,57 @@ impl Scene {
         let keys: Vec<_> = (0..self.polygons.len()).map(key).collect();
         let boxes: Vec<Aabb> = self.polygons.iter().map(Polygon::bounds).collect();
         let mut order: Vec<PolygonId> = (0..self.polygons.len()).collect();
-        order.sort_by(|&a, &b| {
-            keys[a]
-                .cmp(&keys[b])
-                .then(boxes[a].min.x.total_cmp(&boxes[b].min.x))
-                .then(a.cmp(&b))
-        });
-        let eps = 1e-9 * size;
-        let mut out = Vec::new();
+        order.sort_by(|&a, &b| keys[a].cmp(&keys[b]).then(a.cmp(&b)));
+        let mut search = PairSearch {
+            scene: self,
+            boxes: &boxes,
+            eps: 1e-9 * size,
+            axes: (0, 1),
+            tests: 0,
+            clipped: 0,
+            max_tests: COINCIDENT_TESTS_BASE
+                .saturating_add(COINCIDENT_TESTS_PER_POLYGON.saturating_mul(self.polygons.len())),
+            max_clipped: COINCIDENT_PAIRS_BASE
+                .saturating_add(COINCIDENT_PAIRS_PER_POLYGON.saturating_mul(self.polygons.len())),
+            pairs: Vec::new(),
+        };
         for group in order.chunk_by(|&a, &b| keys[a] == keys[b]) {
-            for (k, &i) in group.iter().enumerate() {
-                // A sweep along x: later members start further right.
-                for &j in &group[k + 1..] {
-                    if boxes[j].min.x > boxes[i].max.x + eps {
-                        break;
+            if group.len() < 2 {
+                continue;
+            }
+            let n = self.polygons[group[0]].normal().abs();
+            // The grid's two axes: the plane's projection with the least
+            // foreshortening.
+            let axes = if n.x >= n.y && n.x >= n.z {
+                (1, 2)
+            } else if n.y >= n.z {
+                (0, 2)
+            } else {
+                (0, 1)
+            };
+            search.axes = axes;
+            let grid = PlaneGrid::new(group, &boxes, axes);
+            for cell in 0..grid.cells() {
+                let members = grid.members(cell);
+                for (k, &i) in members.iter().enumerate() {
+                    for &j in &members[k + 1..] {
+                        search.test(i as PolygonId, j as PolygonId, Some((&grid, cell)))?;
                     }
-                    // Boxes apart on y or z (a tiled floor's column):
-                    // no clipping needed.
-                    if !boxes[i].overlaps(&boxes[j], eps) {
-                        continue;
-                    }
-                    let (a, b) = (&self.polygons[i], &self.polygons[j]);
-                    if overlap_area(a, b, eps) > 1e-6 * a.area.min(b.area) {
-                        out.push((i.min(j), i.max(j)));
+                }
+            }
+            // Polygons too large for the grid meet every other directly
+            // (`large` ascends, as `group` does: a pair of two is met once).
+            for &i in &grid.large {
+                for &j in group {
+                    if j != i && (j > i || grid.large.binary_search(&j).is_err()) {
+                        search.test(i, j, None)?;
                     }
                 }
             }
         }
+        let mut out = search.pairs;
         out.sort_unstable();
-        out
+        Ok(out)
     }
 
     /// Puts the later polygon of every coincident overlapping pair
@@ -356,6 +432,9 @@ impl Scene {
     /// polygon below it in a stack), so the earlier polygon is dark where
     /// it is covered and the light on the overlap is counted once. Returns
     /// how many pairs were stacked; they are added to [`Scene::stacked`].
+    /// A search over its budget ([`SceneError::TooManyCoincident`]) stops
+    /// the stacking with a note in [`Scene::diagnostics`]: the scene stays
+    /// usable, its remaining pairs z-fighting.
     ///
     /// Order is the user's way to say which is on top. A covered emitter
     /// keeps emitting; its light beneath the cover reaches only the
@@ -374,10 +453,17 @@ impl Scene {
         let mut seen: std::collections::HashSet<(PolygonId, PolygonId)> =
             self.stacked.iter().copied().collect();
         for _ in 0..MAX_STACK_ROUNDS {
-            let pairs = self.coincident_overlaps();
-            if pairs.is_empty() {
-                break;
-            }
+            let pairs = match self.coincident_overlaps() {
+                Ok(pairs) if pairs.is_empty() => break,
+                Ok(pairs) => pairs,
+                Err(e) => {
+                    self.diagnostics.push(Diagnostic {
+                        location: "coincident polygons".into(),
+                        message: format!("not stacked: {e}"),
+                    });
+                    break;
+                }
+            };
             let mut above: Vec<PolygonId> = pairs.iter().map(|&(_, b)| b).collect();
             above.sort_unstable();
             above.dedup();
@@ -420,6 +506,23 @@ impl Scene {
             (Some(pa), Some(pb)) => overlap_area(pa, pb, 1e-9 * self.size()),
             _ => 0.0,
         }
+    }
+
+    /// Appends copies of every polygon of `other` (with its notes and its
+    /// stacked pairs, renumbered) and returns their new ids; refused beyond
+    /// [`MAX_POLYGONS`], before anything is copied (a script appending a
+    /// scene to itself doubles it each time).
+    pub fn append(&mut self, other: &Scene) -> Result<std::ops::Range<PolygonId>, SceneError> {
+        let first = self.polygons.len();
+        if first + other.polygons.len() > MAX_POLYGONS {
+            return Err(SceneError::TooManyPolygons(MAX_POLYGONS));
+        }
+        self.polygons.extend(other.polygons.iter().cloned());
+        self.diagnostics.extend(other.diagnostics.iter().cloned());
+        // The copies keep their stacking (a stacked snapshot stays stacked).
+        self.stacked
+            .extend(other.stacked.iter().map(|&(a, b)| (a + first, b + first)));
+        Ok(first..self.polygons.len())
     }
 
     /// Adds a planar face with vertices counter-clockwise about its front.
@@ -466,6 +569,176 @@ impl Scene {
                 .push(Polygon::from_convex(verts.clone(), material));
         }
         (first..self.polygons.len()).collect()
+    }
+}
+
+/// The pair tests of one [`Scene::coincident_overlaps`] search, within
+/// its budgets.
+struct PairSearch<'a> {
+    scene: &'a Scene,
+    boxes: &'a [Aabb],
+    eps: f64,
+    /// The plane's two grid axes.
+    axes: (usize, usize),
+    tests: usize,
+    clipped: usize,
+    max_tests: usize,
+    max_clipped: usize,
+    pairs: Vec<(PolygonId, PolygonId)>,
+}
+
+impl PairSearch<'_> {
+    /// Tests polygons `i` and `j` of one plane. A pair found in a grid cell
+    /// is tested only in the cell holding the lower corner of the two
+    /// boxes' intersection: both boxes cover that cell whenever their
+    /// interiors overlap, so each pair is clipped once.
+    fn test(
+        &mut self,
+        i: PolygonId,
+        j: PolygonId,
+        cell: Option<(&PlaneGrid, usize)>,
+    ) -> Result<(), SceneError> {
+        let too_many = |what, limit| SceneError::TooManyCoincident {
+            what,
+            limit,
+            a: i.min(j),
+            b: i.max(j),
+        };
+        self.tests += 1;
+        if self.tests > self.max_tests {
+            return Err(too_many("pair tests", self.max_tests));
+        }
+        let (bi, bj) = (&self.boxes[i], &self.boxes[j]);
+        // Bounds that only touch in the plane (tiles sharing an edge) have
+        // no overlap to clip.
+        let apart = |k: usize| bi.max[k].min(bj.max[k]) - bi.min[k].max(bj.min[k]) <= self.eps;
+        if !bi.overlaps(bj, self.eps) || apart(self.axes.0) || apart(self.axes.1) {
+            return Ok(());
+        }
+        if let Some((grid, cell)) = cell
+            && grid.cell_of(bi.min.max(bj.min)) != cell
+        {
+            return Ok(());
+        }
+        self.clipped += 1;
+        if self.clipped > self.max_clipped {
+            return Err(too_many("overlapping pairs", self.max_clipped));
+        }
+        let (a, b) = (&self.scene.polygons[i], &self.scene.polygons[j]);
+        if overlap_area(a, b, self.eps) > 1e-6 * a.area.min(b.area) {
+            self.pairs.push((i.min(j), i.max(j)));
+        }
+        Ok(())
+    }
+}
+
+/// A uniform grid over one plane's polygons (their bounds projected on two
+/// world axes), about one cell per polygon and cells no smaller than the
+/// median polygon, listing in each cell the polygons whose bounds cover
+/// it; the few covering more than [`PlaneGrid::MAX_CELLS_PER_POLYGON`]
+/// cells (a floor under its tiles) are kept apart in `large`.
+struct PlaneGrid {
+    axes: (usize, usize),
+    origin: DVec2,
+    inv_side: f64,
+    dims: (usize, usize),
+    /// Cell c's polygons are `items[start[c]..start[c + 1]]`, ascending.
+    start: Vec<usize>,
+    items: Vec<u32>,
+    large: Vec<PolygonId>,
+}
+
+impl PlaneGrid {
+    const MAX_CELLS_PER_POLYGON: usize = 16;
+
+    fn new(group: &[PolygonId], boxes: &[Aabb], axes: (usize, usize)) -> PlaneGrid {
+        let (u, v) = axes;
+        let lo = |b: &Aabb| DVec2::new(b.min[u], b.min[v]);
+        let hi = |b: &Aabb| DVec2::new(b.max[u], b.max[v]);
+        let (mut min, mut max) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+        let mut sides: Vec<f64> = Vec::with_capacity(group.len());
+        for &i in group {
+            min = min.min(lo(&boxes[i]));
+            max = max.max(hi(&boxes[i]));
+            sides.push((hi(&boxes[i]) - lo(&boxes[i])).max_element());
+        }
+        sides.sort_by(f64::total_cmp);
+        let extent = (max - min).max(DVec2::ZERO);
+        let n = group.len() as f64;
+        let side = sides[sides.len() / 2]
+            .max((extent.x * extent.y / (4.0 * n)).sqrt())
+            .max(extent.max_element() / (4.0 * n))
+            .max(f64::MIN_POSITIVE);
+        let inv_side = 1.0 / side;
+        let count = |e: f64| {
+            ((e * inv_side) as usize)
+                .saturating_add(1)
+                .min(4 * group.len() + 1)
+        };
+        let dims = (count(extent.x), count(extent.y));
+        let mut grid = PlaneGrid {
+            axes,
+            origin: min,
+            inv_side,
+            dims,
+            start: vec![0; dims.0 * dims.1 + 1],
+            items: Vec::new(),
+            large: Vec::new(),
+        };
+        // (polygon, lowest cell, highest cell) of the polygons in the grid.
+        type Placed = (PolygonId, (usize, usize), (usize, usize));
+        let mut placed: Vec<Placed> = Vec::new();
+        for &i in group {
+            let (a, b) = (grid.coords(boxes[i].min), grid.coords(boxes[i].max));
+            if (b.0 - a.0 + 1) * (b.1 - a.1 + 1) > Self::MAX_CELLS_PER_POLYGON {
+                grid.large.push(i);
+                continue;
+            }
+            for y in a.1..=b.1 {
+                for x in a.0..=b.0 {
+                    grid.start[y * dims.0 + x + 1] += 1;
+                }
+            }
+            placed.push((i, a, b));
+        }
+        for c in 1..grid.start.len() {
+            grid.start[c] += grid.start[c - 1];
+        }
+        let mut fill = grid.start.clone();
+        grid.items = vec![0; grid.start[grid.start.len() - 1]];
+        for (i, a, b) in placed {
+            for y in a.1..=b.1 {
+                for x in a.0..=b.0 {
+                    let c = y * dims.0 + x;
+                    grid.items[fill[c]] = i as u32;
+                    fill[c] += 1;
+                }
+            }
+        }
+        grid
+    }
+
+    fn cells(&self) -> usize {
+        self.dims.0 * self.dims.1
+    }
+
+    fn members(&self, cell: usize) -> &[u32] {
+        &self.items[self.start[cell]..self.start[cell + 1]]
+    }
+
+    /// The cell coordinates of world point `p`, clamped to the grid.
+    fn coords(&self, p: DVec3) -> (usize, usize) {
+        let at =
+            |x: f64, o: f64, n: usize| (((x - o) * self.inv_side).max(0.0) as usize).min(n - 1);
+        (
+            at(p[self.axes.0], self.origin.x, self.dims.0),
+            at(p[self.axes.1], self.origin.y, self.dims.1),
+        )
+    }
+
+    fn cell_of(&self, p: DVec3) -> usize {
+        let (x, y) = self.coords(p);
+        y * self.dims.0 + x
     }
 }
 
@@ -568,6 +841,12 @@ pub fn convex_pieces(points: &[DVec3]) -> Result<ConvexPieces, SceneError> {
     }
     let ring: Vec<DVec3> = keep.iter().map(|&i| ring[i]).collect();
     let flat: Vec<DVec2> = keep.iter().map(|&i| flat[i]).collect();
+    if flat.len() > MAX_NONCONVEX_FACE_VERTICES && !ConvexPolygon2::new(flat.clone()).is_convex() {
+        return Err(SceneError::TooManyNonConvexVertices {
+            count: flat.len(),
+            limit: MAX_NONCONVEX_FACE_VERTICES,
+        });
+    }
     if !simple_ring(&flat) {
         return Err(SceneError::SelfIntersecting);
     }

@@ -745,7 +745,13 @@ fn import(
         }
     }
     // Face order decides which of a coincident pair is on top.
+    let before = scene.diagnostics.len();
     scene.stack_coincident();
+    // A search over its budget says so in the scene's notes.
+    diagnostics.extend(scene.diagnostics.drain(before..).map(|d| Diagnostic {
+        location: path.display().to_string(),
+        message: format!("{}: {}", d.location, d.message),
+    }));
     let pairs = scene.stacked.clone();
     for &(a, b) in pairs.iter().take(20) {
         diagnostics.push(Diagnostic {

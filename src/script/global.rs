@@ -12,6 +12,7 @@ use super::disc::{DiscHandle, polygon_id, read_sources, run_locate};
 use super::lib_error;
 use super::options::Options;
 use crate::disc::{DiscontinuityOptions, DiscontinuitySet, Order};
+use crate::formfactor::MAX_VISIBILITY_RAYS;
 use crate::global::{Accuracy, GlobalOptions, GlobalSolution, Subdivision, global_pass};
 use crate::scene::Scene;
 use crate::trace::Tracer;
@@ -158,7 +159,14 @@ pub fn read_global_options(o: &Options, call: &str, n: usize) -> RhaiResult<Glob
         g.linking.cull_threshold = c;
     }
     if let Some(r) = read_count(o, "visibility_rays", call)? {
-        let r = u32::try_from(r).unwrap_or(u32::MAX);
+        let r = u32::try_from(r)
+            .ok()
+            .filter(|&r| r <= MAX_VISIBILITY_RAYS)
+            .ok_or_else(|| {
+                runtime_error(format!(
+                    "{call}: expected 1 to {MAX_VISIBILITY_RAYS} for `visibility_rays`, got {r}"
+                ))
+            })?;
         g.visibility_rays = r;
         g.linking.visibility_rays = r;
     }

@@ -486,7 +486,7 @@ fn read_overlay(o: &Options, call: &str) -> RhaiResult<String> {
 fn render_local(ctx: &ScriptContext, m: &LocalHandle, cam: &Camera, map: Map) -> RhaiResult<Image> {
     let call = "render";
     let o = Options::new(call, map, &["samples", "overlay"])?;
-    let ropts = render_options(&o, call)?;
+    let ropts = render_options(&o, call, ctx.limits())?;
     let overlay = read_overlay(&o, call)?;
     let g = &m.global;
     let mut img = render(&g.tracer, &g.scene, cam, &ropts, shade_fn(m), ctx.control())
@@ -542,7 +542,7 @@ fn polygon_image_local(
     let opts = PlaneOptions {
         width: image_side(&o, call, "width", defaults.width)?,
         height: image_side(&o, call, "height", defaults.height)?,
-        render: render_options(&o, call)?,
+        render: render_options(&o, call, ctx.limits())?,
         ..defaults
     };
     ctx.limits()

@@ -54,8 +54,15 @@ fn camera(limits: &super::Limits, map: Map) -> RhaiResult<Camera> {
 }
 
 /// Reads the sampling options shared by renders (`samples`).
-pub(crate) fn render_options(o: &Options, call: &str) -> RhaiResult<RenderOptions> {
-    let mut r = RenderOptions::default();
+pub(crate) fn render_options(
+    o: &Options,
+    call: &str,
+    limits: &super::Limits,
+) -> RhaiResult<RenderOptions> {
+    let mut r = RenderOptions {
+        max_image_pixels: limits.max_image_pixels,
+        ..RenderOptions::default()
+    };
     if let Some(s) = o.int("samples")? {
         r.samples_per_pixel = u32::try_from(s).ok().filter(|&x| x > 0).ok_or_else(|| {
             runtime_error(format!(
@@ -74,7 +81,7 @@ fn render_global(
 ) -> RhaiResult<Image> {
     let call = "render";
     let o = Options::new(call, map, &["samples", "overlay"])?;
-    let ropts = render_options(&o, call)?;
+    let ropts = render_options(&o, call, ctx.limits())?;
     let overlay = o
         .choice("overlay", &["none", "leaves", "edges", "discontinuities"])?
         .unwrap_or_else(|| "none".into());
@@ -195,13 +202,18 @@ fn plot_spec(map: Map) -> RhaiResult<PlotHandle> {
     Ok(PlotHandle(spec))
 }
 
-fn difference(a: &Image, b: &Image, map: Map) -> RhaiResult<Map> {
+fn difference(limits: &super::Limits, a: &Image, b: &Image, map: Map) -> RhaiResult<Map> {
     let o = Options::new("difference", map, &["scale", "legend"])?;
     let opts = DiffOptions {
         scale: o.positive("scale")?,
         legend: o.bool("legend")?.unwrap_or(DiffOptions::default().legend),
     };
     let (img, st) = difference_image(a, b, &opts).map_err(|e| lib_error("difference", e))?;
+    // The legend adds rows: a difference of differences must not grow
+    // past the sandbox's image limit.
+    limits
+        .check_image_pixels("difference", img.width(), img.height())
+        .map_err(runtime_error)?;
     let mut m = Map::new();
     m.insert("image".into(), Dynamic::from(img));
     m.insert("rms".into(), Dynamic::from_float(st.rms));
@@ -290,11 +302,17 @@ pub fn register(engine: &mut Engine, ctx: &ScriptContext) {
     FuncRegistration::new("difference")
         .with_comments(["/// False-colour difference a − b: `#{ image, rms, max, mean, scale }`; options `#{ scale, legend }`."])
         .with_params_info(["a: Image", "b: Image", "options: Map", "Map"])
-        .register_into_engine(engine, |a: Image, b: Image, map: Map| difference(&a, &b, map));
+        .register_into_engine(engine, {
+            let limits = ctx.limits().clone();
+            move |a: Image, b: Image, map: Map| difference(&limits, &a, &b, map)
+        });
     FuncRegistration::new("difference")
         .with_comments(["/// False-colour difference a − b: `#{ image, rms, max, mean, scale }`."])
         .with_params_info(["a: Image", "b: Image", "Map"])
-        .register_into_engine(engine, |a: Image, b: Image| difference(&a, &b, Map::new()));
+        .register_into_engine(engine, {
+            let limits = ctx.limits().clone();
+            move |a: Image, b: Image| difference(&limits, &a, &b, Map::new())
+        });
     FuncRegistration::new("plot")
         .with_comments(["/// A line plot: `plot(#{ x: [...], y: [series...], labels: [names], log_x, log_y, title, x_label, y_label, width, height })`; save it with `.save(path)` (PNG)."])
         .with_params_info(["options: Map", "Plot"])

@@ -411,18 +411,15 @@ fn register_scene(engine: &mut Engine, ctx: &ScriptContext) {
             "/// Appends copies of every polygon of another scene; returns their new ids.",
         ])
         .with_params_info(["other: Scene", "Array"])
-        .register_into_engine(engine, |s: &mut SceneHandle, other: SceneHandle| -> Array {
-            let o = other.snapshot();
-            s.modify(|sc| {
-                let first = sc.polygons.len();
-                sc.polygons.extend(o.polygons.iter().cloned());
-                sc.diagnostics.extend(o.diagnostics.iter().cloned());
-                // The copies keep their stacking (the snapshot stacked them).
-                sc.stacked
-                    .extend(o.stacked.iter().map(|&(a, b)| (a + first, b + first)));
-                ids((first..sc.polygons.len()).collect())
-            })
-        });
+        .register_into_engine(
+            engine,
+            |s: &mut SceneHandle, other: SceneHandle| -> RhaiResult<Array> {
+                let o = other.snapshot();
+                s.modify(|sc| sc.append(&o))
+                    .map(|r| ids(r.collect()))
+                    .map_err(|e| scene_err("add_scene", e))
+            },
+        );
     FuncRegistration::new("set_material")
         .with_comments(["/// Replaces the material of polygon `id`."])
         .with_params_info(["id: i64", "mat: Material"])
@@ -491,9 +488,10 @@ fn register_scene(engine: &mut Engine, ctx: &ScriptContext) {
     FuncRegistration::new("coincident_pairs")
         .with_comments(["/// Pairs of polygons in one plane, facing the same way, whose interiors overlap (z-fighting): array of `#{ a: id, b: id, overlap_area: m² }` with a < b, sorted. The later polygon of a pair lies on the earlier one (lifted by 1e-6 of the scene size before any stage runs), so `a` is dark where `b` covers it and the light there is counted once; add them in the other order to put `a` on top. `global_pass` and `solve` warn about them.\n///\n/// ```rhai\n/// let s = scene();\n/// let m = material(#{ reflectance: [0.5, 0.5, 0.5] });\n/// s.add_quad([0, 0, 0], [0, 0, 1], [1, 0, 0], m);\n/// s.add_quad([0.5, 0, 0.5], [0, 0, 1], [1, 0, 0], m);\n/// s.coincident_pairs() // [#{ a: 0, b: 1, overlap_area: 0.25 }]\n/// ```"])
         .with_params_info(["Array"])
-        .register_into_engine(engine, |s: &mut SceneHandle| -> Array {
+        .register_into_engine(engine, |s: &mut SceneHandle| -> RhaiResult<Array> {
             let sc = s.snapshot();
-            coincident_pairs(&sc)
+            Ok(coincident_pairs(&sc)
+                .map_err(|e| scene_err("coincident_pairs", e))?
                 .into_iter()
                 .map(|(a, b)| {
                     let mut m = Map::new();
@@ -505,12 +503,12 @@ fn register_scene(engine: &mut Engine, ctx: &ScriptContext) {
                     );
                     Dynamic::from_map(m)
                 })
-                .collect()
+                .collect())
         });
     FuncRegistration::new("stats")
         .with_comments(["/// `#{ polygons, emitters, area, size, diagnostics, coincident_pairs }` of a scene (`coincident_pairs` counts the pairs `s.coincident_pairs()` lists)."])
         .with_params_info(["Map"])
-        .register_into_engine(engine, |s: &mut SceneHandle| -> Map {
+        .register_into_engine(engine, |s: &mut SceneHandle| -> RhaiResult<Map> {
             let sc = s.snapshot();
             let mut m = Map::new();
             m.insert(
@@ -532,9 +530,13 @@ fn register_scene(engine: &mut Engine, ctx: &ScriptContext) {
             );
             m.insert(
                 "coincident_pairs".into(),
-                Dynamic::from_int(coincident_pairs(&sc).len() as i64),
+                Dynamic::from_int(
+                    coincident_pairs(&sc)
+                        .map_err(|e| scene_err("stats", e))?
+                        .len() as i64,
+                ),
             );
-            m
+            Ok(m)
         });
 }
 
@@ -542,19 +544,22 @@ fn register_scene(engine: &mut Engine, ctx: &ScriptContext) {
 const WARN_PAIRS_LISTED: usize = 3;
 
 /// The coincident pairs of `s`, stacked or not, sorted.
-fn coincident_pairs(s: &Scene) -> Vec<(PolygonId, PolygonId)> {
+fn coincident_pairs(s: &Scene) -> Result<Vec<(PolygonId, PolygonId)>, SceneError> {
     let mut pairs = s.stacked.clone();
-    pairs.extend(s.coincident_overlaps());
+    pairs.extend(s.coincident_overlaps()?);
     pairs.sort_unstable();
     pairs.dedup();
-    pairs
+    Ok(pairs)
 }
 
 /// The warning a stage prints before it solves a scene with z-fighting
 /// pairs ([`Scene::stacked`], or still coincident), naming the first few
 /// and the total; `None` when there are none.
 pub fn coincident_warning(s: &Scene) -> Option<String> {
-    let pairs = coincident_pairs(s);
+    let pairs = match coincident_pairs(s) {
+        Ok(pairs) => pairs,
+        Err(e) => return Some(format!("coincident polygons not stacked: {e}")),
+    };
     let n = pairs.len();
     if n == 0 {
         return None;

@@ -725,10 +725,10 @@ fn a_rug_coincident_with_the_floor_is_counted_once() {
         (s, room[0], rug)
     };
     let (mut s, floor, rug) = build();
-    assert_eq!(s.coincident_overlaps(), vec![(floor, rug)]);
+    assert_eq!(s.coincident_overlaps().unwrap(), vec![(floor, rug)]);
     assert_eq!(s.stack_coincident(), 1);
     assert_eq!(s.stacked, vec![(floor, rug)]);
-    assert!(s.coincident_overlaps().is_empty());
+    assert!(s.coincident_overlaps().unwrap().is_empty());
     let tracer = Tracer::new(&s);
     let g = solve(&s, &tracer, Accuracy::Low);
     let bal = trace_balance(&s, &tracer, &g, 60_000);

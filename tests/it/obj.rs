@@ -3,7 +3,9 @@
 
 use penumbra::geom::{DVec3, newell_normal};
 use penumbra::scene::obj::{ObjError, load_obj, load_obj_from_str};
-use penumbra::scene::{MAX_FACE_VERTICES, Material, Scene, SceneError, Spectrum};
+use penumbra::scene::{
+    MAX_FACE_VERTICES, MAX_NONCONVEX_FACE_VERTICES, Material, Scene, SceneError, Spectrum,
+};
 use std::path::{Path, PathBuf};
 
 fn data(name: &str) -> PathBuf {
@@ -612,6 +614,33 @@ fn scene_rejects_too_many_vertices_and_accepts_thousands() {
     assert_eq!(ids, vec![0]);
     // Counter-clockwise seen from +y, so the front is +y.
     assert!((s.polygons[0].normal() - DVec3::Y).length() < 1e-9);
+    // A convex face may have more than MAX_NONCONVEX_FACE_VERTICES; a
+    // non-convex one (a star: every other vertex pulled in) may not, its
+    // split being quadratic. (A regular polygon beyond about 31,000
+    // vertices has straight angles only, within 1e-12 of its size².)
+    let star = |n: usize| -> Vec<DVec3> {
+        let mut r = ring(n);
+        for p in r.iter_mut().skip(1).step_by(2) {
+            *p *= 0.5;
+        }
+        r
+    };
+    let big = s.add_polygon(&ring(30_000), Material::DEFAULT_GREY);
+    assert_eq!(big.unwrap().len(), 1);
+    let e = s
+        .add_polygon(
+            &star(MAX_NONCONVEX_FACE_VERTICES + 2),
+            Material::DEFAULT_GREY,
+        )
+        .unwrap_err();
+    assert_eq!(
+        e,
+        SceneError::TooManyNonConvexVertices {
+            count: MAX_NONCONVEX_FACE_VERTICES + 2,
+            limit: MAX_NONCONVEX_FACE_VERTICES
+        }
+    );
+    assert!(e.to_string().contains("split it into smaller faces"), "{e}");
 }
 
 #[test]

@@ -851,3 +851,101 @@ fn mesh_overlay_colours_on_a_known_mesh() {
     let b = at(away.expect("a pixel without overlay"));
     assert!(b[2] > b[1] && b[1] > b[0], "{b:?}");
 }
+
+/// Extreme values either plot or fail with `PlotError::Range`, in bounded
+/// time: plotters' tick search never ended on an infinite padded range
+/// (values near ±1e308, or up to 1e308 on a log axis), and the call has no
+/// cancellation, so a hang there could not even be interrupted.
+#[test]
+fn plots_of_extreme_values_end_with_an_image_or_a_range_error() {
+    let cases: Vec<(&str, Vec<f64>, bool)> = vec![
+        ("±1e308", vec![-1e308, 1e308], false),
+        ("1e308 on a log axis", vec![1e308, 1e308], true),
+        ("1e-320 on a log axis", vec![1e-320, 1.0], true),
+        ("1e299 flat", vec![1e299, 1e299], false),
+        ("a span of one ulp", vec![1.0, 1.0 + f64::EPSILON], false),
+        ("a span of 1e-9", vec![1.0, 1.0 + 1e-9], false),
+        ("1e-300 to 1e300 on a log axis", vec![1e-300, 1e300], true),
+        ("1e-150 to 1e150 on a log axis", vec![1e-150, 1e150], true),
+        ("tiny values", vec![1e-300, 3e-300], false),
+    ];
+    let (tx, rx) = std::sync::mpsc::channel();
+    for (name, y, log_y) in cases {
+        let tx = tx.clone();
+        std::thread::spawn(move || {
+            let spec = PlotSpec {
+                x: vec![1.0, 2.0],
+                series: vec![("s".into(), y)],
+                log_x: false,
+                log_y,
+                title: name.into(),
+                x_label: String::new(),
+                y_label: String::new(),
+                width: 64,
+                height: 64,
+            };
+            let _ = tx.send((name, plot_rgb(&spec).map(|b| b.len())));
+        });
+    }
+    drop(tx);
+    let mut errors = Vec::new();
+    for _ in 0..9 {
+        let (name, r) = rx
+            .recv_timeout(std::time::Duration::from_secs(60))
+            .expect("a plot of extreme values did not finish in 60 s");
+        match r {
+            Ok(n) => assert_eq!(n, 64 * 64 * 3, "{name}"),
+            Err(PlotError::Range { .. }) => errors.push(name),
+            Err(e) => panic!("{name}: {e}"),
+        }
+    }
+    errors.sort();
+    assert_eq!(
+        errors,
+        [
+            "1e-300 to 1e300 on a log axis",
+            "1e-320 on a log axis",
+            "1e308 on a log axis",
+            "±1e308"
+        ]
+    );
+}
+
+/// A difference image is taller than its inputs (the legend's rows), so a
+/// script taking differences of differences grew an image without bound
+/// past `--max-image-pixels`: each result is now held to the limit.
+#[test]
+fn differences_of_differences_stop_at_the_image_limit() {
+    let dir = tempfile::tempdir().unwrap();
+    let script = dir.path().join("grow.rhai");
+    std::fs::write(
+        &script,
+        r#"let s = scene();
+s.add_quad([0, 0, 0], [0, 0, 1], [1, 0, 0], material(#{ reflectance: [0.5, 0.5, 0.5] }));
+s.add_quad([0, 1, 0], [1, 0, 0], [0, 0, 1], material(#{ emission: [1, 1, 1] }));
+let g = global_pass(s, #{ accuracy: "low" });
+let d = g.render(camera(#{ eye: [0.5, 0.5, 2], target: [0.5, 0.5, 0], width: 40, height: 30 }));
+let n = 0;
+loop {
+    d = difference(d, d).image;
+    n += 1;
+    print(n);
+}
+"#,
+    )
+    .unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_penumbra"))
+        .current_dir(dir.path())
+        .args(["--quiet", "--max-image-pixels", "20000", "--out"])
+        .arg(dir.path())
+        .arg("run")
+        .arg(&script)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("difference: 40×") && err.contains("more than the sandbox limit of 20000"),
+        "{err}"
+    );
+}

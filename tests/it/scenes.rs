@@ -274,7 +274,7 @@ fn coincident_overlapping_polygons_are_reported() {
     let _flipped = quad(&mut s, DVec3::new(0.2, 0.0, 0.2), false);
     let _lifted = quad(&mut s, DVec3::new(0.2, 0.001, 0.2), true);
     assert!(s.polygons[same].normal().y > 0.0);
-    assert_eq!(s.coincident_overlaps(), vec![(f, same)]);
+    assert_eq!(s.coincident_overlaps().unwrap(), vec![(f, same)]);
 
     // Stacking lifts the later of the pair by STACK_LIFT of the scene size,
     // records the pair and leaves nothing coincident; a second call has
@@ -284,7 +284,7 @@ fn coincident_overlapping_polygons_are_reported() {
     let lift = penumbra::scene::STACK_LIFT * s.size();
     assert_eq!(s.stack_coincident(), 3);
     assert_eq!(s.stacked, vec![(f, same), (f, top), (same, top)]);
-    assert!(s.coincident_overlaps().is_empty());
+    assert!(s.coincident_overlaps().unwrap().is_empty());
     assert_eq!(s.stack_coincident(), 0);
     for (id, p) in s.polygons.iter().enumerate() {
         let up = match id {
@@ -317,7 +317,7 @@ fn coincident_overlapping_polygons_are_reported() {
     );
     // The importer stacks them itself: face order decides.
     assert_eq!(scene.stacked, vec![(0, 1)]);
-    assert!(scene.coincident_overlaps().is_empty());
+    assert!(scene.coincident_overlaps().unwrap().is_empty());
 }
 
 /// Two upright quads piercing each other (an X) on a floor under a lamp:
@@ -422,4 +422,97 @@ fn polygon_with_five_thousand_vertices_runs_every_stage() {
     let r = many_vertex_floor(5_000);
     let total: f64 = r.seconds.iter().sum();
     assert!(total < 120.0, "{:?}", r.seconds);
+}
+
+/// The coincident-pair search (a grid per plane) against every pair
+/// compared directly: random tiles, rugs, posters and floors spanning many
+/// tiles, in three planes, some tilted; the same pairs come out.
+#[test]
+fn coincident_search_finds_the_pairs_a_search_of_all_pairs_finds() {
+    let mut rng = 0x2545_f491_4f6c_dd1du64;
+    let mut next = move || {
+        rng ^= rng << 13;
+        rng ^= rng >> 7;
+        rng ^= rng << 17;
+        (rng >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for round in 0..6 {
+        let mut s = Scene::new();
+        let tilt = if round % 2 == 0 { 0.0 } else { 0.3 };
+        for _ in 0..400 {
+            let plane = (next() * 3.0) as usize;
+            let (x, z) = (next() * 10.0, next() * 10.0);
+            let (w, d) = if next() < 0.05 {
+                (2.0 + next() * 6.0, 2.0 + next() * 6.0) // a floor under tiles
+            } else {
+                (0.05 + next() * 0.6, 0.05 + next() * 0.6)
+            };
+            let h = plane as f64 * 2.0;
+            let o = DVec3::new(x, h + tilt * x, z);
+            let u = DVec3::new(0.0, 0.0, d);
+            let v = DVec3::new(w, tilt * w, 0.0);
+            s.add_quad(o, u, v, grey(0.5)).unwrap();
+        }
+        let found = s.coincident_overlaps().unwrap();
+        let mut all = Vec::new();
+        for a in 0..s.polygons.len() {
+            for b in a + 1..s.polygons.len() {
+                let (pa, pb) = (&s.polygons[a], &s.polygons[b]);
+                let same_plane = (pa.normal() - pb.normal()).length() < 1e-9
+                    && (pa.normal().dot(pa.vertices[0] - pb.vertices[0])).abs() < 1e-9;
+                if same_plane && s.coincident_overlap_area(a, b) > 1e-6 * pa.area.min(pb.area) {
+                    all.push((a, b));
+                }
+            }
+        }
+        assert!(all.len() > 20, "round {round}: only {} pairs", all.len());
+        assert_eq!(found, all, "round {round}");
+    }
+}
+
+/// 50,000 copies of one face are 1.25e9 coincident pairs, which filled
+/// 20 GB before the search had budgets: the search now fails at
+/// 100,000 + 16 per polygon = 900,000 with a message naming two of them,
+/// the importer notes it and keeps the scene, and a 200 × 200 tiled floor
+/// of triangles (80,000 polygons in one plane, none overlapping, each
+/// pair's bounds the same square) stays within budget.
+#[test]
+fn a_pile_of_coincident_copies_is_refused_not_an_out_of_memory() {
+    let mut obj = String::from("v 0 0 0\nv 1 0 0\nv 0 0 1\n");
+    for _ in 0..50_000 {
+        obj.push_str("f 1 3 2\n");
+    }
+    let scene = penumbra::scene::obj::load_obj_from_str(&obj, None, "pile.obj").unwrap();
+    assert_eq!(scene.polygons.len(), 50_000);
+    let e = scene.coincident_overlaps().unwrap_err().to_string();
+    assert!(
+        e.contains("more than 900000 overlapping pairs among coincident polygons in one plane")
+            && e.contains("remove the duplicated faces"),
+        "{e}"
+    );
+    assert!(
+        scene
+            .diagnostics
+            .iter()
+            .any(|d| d.location.contains("pile.obj") && d.message.contains("not stacked")),
+        "{:?}",
+        scene.diagnostics.first()
+    );
+
+    let mut tiles = Scene::new();
+    for i in 0..200 {
+        for j in 0..200 {
+            let p =
+                |a: usize, b: usize| DVec3::new((i + a) as f64 * 0.1, 0.0, (j + b) as f64 * 0.1);
+            tiles
+                .add_polygon(&[p(0, 0), p(0, 1), p(1, 1)], grey(0.5))
+                .unwrap();
+            tiles
+                .add_polygon(&[p(0, 0), p(1, 1), p(1, 0)], grey(0.5))
+                .unwrap();
+        }
+    }
+    assert_eq!(tiles.polygons.len(), 80_000);
+    assert!(tiles.polygons.iter().all(|t| t.normal().y > 0.99));
+    assert!(tiles.coincident_overlaps().unwrap().is_empty());
 }

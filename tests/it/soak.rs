@@ -450,7 +450,7 @@ fn run_scene(seed: u64) -> Result<Outcome, String> {
             .filter(|&c| bal.emitted[c] > 0.0)
             .map(|c| (bal.contact[c] / bal.emitted[c]).abs())
             .fold(0.0, f64::max),
-        coincident: !scene.coincident_overlaps().is_empty() || !scene.stacked.is_empty(),
+        coincident: !scene.coincident_overlaps().unwrap().is_empty() || !scene.stacked.is_empty(),
         energy_detail: format!(
             "{kind:?}, {} polygons, {} leaves; per channel {:.1e}/{:.1e}/{:.1e}; red: emitted {:.4}, \
              absorbed {:.4}, back {:.4}, contact {:.4}, escaped {:.4}; arriving at front faces: solver {:.4}, traced {:.4}",

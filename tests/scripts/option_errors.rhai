@@ -22,3 +22,19 @@ t::assert_true(e.contains("expected a number for `y`"), e);
 
 e = error_of(|| scene().add_box([0, 0, 0], [1, 1, 1], 42));
 t::assert_true(e.contains("expected a material"), e);
+
+// Counts that would overflow or never end are refused up front: 2^32 rays
+// wrapped the strata count to 0 (a division by zero), and a plot over
+// ±1e308 or 600 decades sent plotters' tick search into an endless loop.
+let lit = scene();
+lit.add_quad([0, 0, 0], [0, 0, 1], [1, 0, 0], diffuse(0.5));
+lit.add_quad([0, 1, 0], [1, 0, 0], [0, 0, 1], material(#{ emission: [1, 1, 1] }));
+e = error_of(|| global_pass(lit, #{ visibility_rays: 5000000000 }));
+t::assert_true(e.contains("expected 1 to 65536 for `visibility_rays`, got 5000000000"), e);
+e = error_of(|| global_pass(lit, #{ visibility_rays: 65537 }));
+t::assert_true(e.contains("got 65537"), e);
+e = error_of(|| plot(#{ x: [0, 1], y: [[-1e308, 1e308]] }).save(out_path("huge.png")));
+t::assert_true(e.contains("cannot plot the y axis") && e.contains("1e300"), e);
+e = error_of(|| plot(#{ x: [1, 2], y: [[1e-300, 1e300]], log_y: true }).save(out_path("decades.png")));
+t::assert_true(e.contains("at most 300 decades"), e);
+t::assert_true(!file_exists(out_path("huge.png")) && !file_exists(out_path("decades.png")), "no file for a refused plot");
