@@ -31,6 +31,11 @@ pub struct LinkingOptions {
     pub cull_threshold: f64,
     /// Rays per visibility estimate when the shaft is not empty.
     pub visibility_rays: u32,
+    /// Most links (two per facing pair, kept, culled or occluded) the stage
+    /// may make: counted as they are made, so the n² pairs of a large
+    /// scene stop with [`GlobalError::Budget`] instead of filling memory.
+    /// [`crate::global::global_pass`] passes its own `max_links`.
+    pub max_links: usize,
 }
 
 impl Default for LinkingOptions {
@@ -39,6 +44,7 @@ impl Default for LinkingOptions {
             primary_sources: None,
             cull_threshold: 0.0,
             visibility_rays: 16,
+            max_links: 8_000_000,
         }
     }
 }
@@ -136,6 +142,11 @@ pub fn initial_links(
     let eps = 1e-9 * scene.size();
     let emitted = scene.emitted_power().max(f64::MIN_POSITIVE);
     let done = std::sync::atomic::AtomicU64::new(0);
+    let made = std::sync::atomic::AtomicUsize::new(0);
+    let over_budget = || GlobalError::Budget {
+        what: "links",
+        limit: options.max_links,
+    };
     control.progress("initial linking", 0, Some(n as u64));
     // Each unordered pair (r, s), r < s, is handled by r's task: visibility
     // is symmetric, so it is sampled once and shared by both directions.
@@ -145,6 +156,7 @@ pub fn initial_links(
             control.check()?;
             let pr = &scene.polygons[r];
             let mut out = Vec::new();
+            let mut facing = 0usize;
             for s in (r + 1)..n {
                 let ps = &scene.polygons[s];
                 if !faces(pr.frame.origin, pr.frame.n, &ps.vertices, eps)
@@ -152,8 +164,16 @@ pub fn initial_links(
                 {
                     continue;
                 }
-                if (s - r) % 64 == 0 {
+                facing += 1;
+                if facing.is_multiple_of(64) {
                     control.check()?;
+                    // Every facing pair is two links in the stats, whatever
+                    // becomes of them.
+                    let total =
+                        made.fetch_add(2 * 64, std::sync::atomic::Ordering::Relaxed) + 2 * 64;
+                    if total > options.max_links {
+                        return Err(over_budget());
+                    }
                 }
                 let prim = is_primary[r] || is_primary[s];
                 let cull = |f: f64| !prim && f < options.cull_threshold;
@@ -221,6 +241,11 @@ pub fn initial_links(
                     make(cull(f_sr.f), Link::from_estimates(sr, rr, f_sr, v)),
                 ];
                 out.push((s, links));
+            }
+            let total = made.fetch_add(2 * (facing % 64), std::sync::atomic::Ordering::Relaxed)
+                + 2 * (facing % 64);
+            if total > options.max_links {
+                return Err(over_budget());
             }
             let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
             control.progress("initial linking", d, Some(n as u64));

@@ -187,6 +187,10 @@ pub struct DiscontinuityOptions {
     /// bounding-box diagonal); ends closer than this to the receiver's
     /// boundary are snapped onto it. In (0, 0.5).
     pub length_tolerance: f64,
+    /// Most VE/EV wedges kept (about 150 bytes each before any is traced):
+    /// their count is sources' vertices times the scene's edges, so a
+    /// ceiling of lamp tiles over a furnished room can reach 1e8.
+    pub max_wedges: usize,
 }
 
 impl Default for DiscontinuityOptions {
@@ -195,6 +199,7 @@ impl Default for DiscontinuityOptions {
             sources: None,
             orders: vec![Order::D0, Order::D1, Order::D2],
             length_tolerance: 1e-4,
+            max_wedges: 4_000_000,
         }
     }
 }
@@ -206,6 +211,15 @@ pub enum DiscontinuityError {
     /// The user cancelled the run.
     #[error(transparent)]
     Cancelled(#[from] Cancelled),
+    /// More wedges than [`DiscontinuityOptions::max_wedges`].
+    #[error(
+        "more than {limit} D1/D2 wedges (source vertices × occluder edges and source edges × \
+         occluder vertices); raise max_wedges, or choose fewer primary sources or orders"
+    )]
+    Budget {
+        /// The limit.
+        limit: usize,
+    },
     /// A source id outside the scene.
     #[error("source {id} does not exist: the scene has {count} polygons (ids 0..{count})")]
     UnknownSource {
@@ -302,7 +316,8 @@ pub fn locate(
                 want(Order::D2),
                 &mut counts,
                 &mut wedges,
-            );
+                (options.max_wedges, control),
+            )?;
         }
         stats.wedges_tried = counts.tried;
         stats.wedges_valid = counts.valid;

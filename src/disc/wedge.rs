@@ -3,8 +3,9 @@
 //! silhouette edge or vertex of the occluder) and their order (D1 when the
 //! plane also holds a source edge and an occluder edge, else D2).
 
-use super::Order;
 use super::topology::Topology;
+use super::{DiscontinuityError, Order};
+use crate::control::Control;
 use crate::geom::DVec3;
 use crate::scene::{PolygonId, Scene};
 
@@ -67,7 +68,20 @@ pub(crate) fn wedges_of(
     want_d2: bool,
     counts: &mut WedgeCounts,
     out: &mut Vec<Wedge>,
-) {
+    (max_wedges, control): (usize, &Control),
+) -> Result<(), DiscontinuityError> {
+    // Candidates are sources' vertices × the scene's edges: check the
+    // budget as wedges are kept, and cancellation every few thousand tried.
+    let tick = |counts: &mut WedgeCounts, kept: usize| -> Result<(), DiscontinuityError> {
+        counts.tried += 1;
+        if counts.tried.is_multiple_of(4096) {
+            control.check()?;
+        }
+        if kept >= max_wedges {
+            return Err(DiscontinuityError::Budget { limit: max_wedges });
+        }
+        Ok(())
+    };
     let s = &scene.polygons[source];
     let sv = &s.vertices;
     let k = sv.len();
@@ -86,7 +100,7 @@ pub(crate) fn wedges_of(
             if faces.is_empty() {
                 continue;
             }
-            counts.tried += 1;
+            tick(counts, out.len())?;
             let (mut qa, mut qb) = (topo.vertices[e.a as usize], topo.vertices[e.b as usize]);
             let (ha, hb) = (hs(qa), hs(qb));
             if ha <= eps && hb <= eps {
@@ -148,7 +162,7 @@ pub(crate) fn wedges_of(
             if corners.iter().all(|c| c.polygon == source) {
                 continue;
             }
-            counts.tried += 1;
+            tick(counts, out.len())?;
             let w = topo.vertices[wi];
             if hs(w) <= eps {
                 continue;
@@ -200,6 +214,7 @@ pub(crate) fn wedges_of(
             });
         }
     }
+    Ok(())
 }
 
 /// True when all heights are ≥ −eps or all are ≤ eps.

@@ -434,6 +434,7 @@ pub fn global_pass(
 ) -> Result<GlobalSolution, GlobalError> {
     options.validate()?;
     let mut lopts = options.linking.clone();
+    lopts.max_links = options.max_links;
     if lopts.primary_sources.is_none()
         && let Some(d) = discontinuities.filter(|d| !d.sources.is_empty())
     {
@@ -828,6 +829,7 @@ fn refine_all(
                         .max_links
                         .saturating_sub(total_links - link_counts[p]),
                     budget: (options.max_nodes, options.max_links),
+                    control,
                 };
                 refine::refine_tree(tree, reflectance[p], &ctx)
             })

@@ -113,7 +113,13 @@ pub(crate) struct RefineContext<'a> {
     pub max_links: usize,
     /// The global budgets, for the error message.
     pub budget: (usize, usize),
+    /// Checked every [`CHECK_EVERY`] links: one tree's refinement can take
+    /// millions of links, tens of seconds.
+    pub control: &'a crate::control::Control,
 }
+
+/// Links decided between two cancellation checks in [`refine_tree`].
+const CHECK_EVERY: usize = 256;
 
 /// Result of refining one receiver tree.
 #[derive(Default)]
@@ -167,11 +173,16 @@ pub(crate) fn refine_tree(
     let n0 = tree.nodes.len();
     let mut stack: Vec<(NodeIndex, Link)> = Vec::new();
     let mut links_here = 0usize;
+    let mut decided = 0usize;
     for i in 0..n0 {
         let links = std::mem::take(&mut tree.nodes[i].links);
         // Process in stored order: push reversed onto the stack.
         stack.extend(links.into_iter().rev().map(|l| (i as NodeIndex, l)));
         while let Some((node, link)) = stack.pop() {
+            decided += 1;
+            if decided.is_multiple_of(CHECK_EVERY) {
+                ctx.control.check()?;
+            }
             let split = decide(tree, node, &link, rho, ctx);
             match split {
                 Split::Keep => {

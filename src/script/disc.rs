@@ -118,7 +118,11 @@ fn discontinuities(
     map: Map,
 ) -> RhaiResult<DiscHandle> {
     let call = "discontinuities";
-    let o = Options::new(call, map, &["sources", "orders", "length_tolerance"])?;
+    let o = Options::new(
+        call,
+        map,
+        &["sources", "orders", "length_tolerance", "max_wedges"],
+    )?;
     let scene = s.stacked_snapshot();
     let mut opts = DiscontinuityOptions {
         sources: read_sources(&o, call, "sources", scene.polygon_count())?,
@@ -132,6 +136,13 @@ fn discontinuities(
     }
     if let Some(t) = o.positive("length_tolerance")? {
         opts.length_tolerance = t;
+    }
+    if let Some(w) = o.int("max_wedges")? {
+        opts.max_wedges = usize::try_from(w).ok().filter(|&w| w > 0).ok_or_else(|| {
+            runtime_error(format!(
+                "{call}: expected a positive integer for `max_wedges`, got {w}"
+            ))
+        })?;
     }
     let tracer = Arc::new(Tracer::new(&scene));
     run_locate(ctx, call, scene, tracer, &opts)
@@ -199,7 +210,7 @@ pub fn register(engine: &mut Engine, ctx: &ScriptContext) {
     let c = ctx.clone();
     FuncRegistration::new("discontinuities")
         .with_comments([
-            "/// Locates discontinuities: `discontinuities(s, #{ sources: \"emitters\" or [ids], orders: [\"D0\",\"D1\",\"D2\"], length_tolerance })`; every key optional.",
+            "/// Locates discontinuities: `discontinuities(s, #{ sources: \"emitters\" or [ids], orders: [\"D0\",\"D1\",\"D2\"], length_tolerance, max_wedges })`; every key optional.",
         ])
         .with_params_info(["s: Scene", "options: Map", "DiscontinuitySet"])
         .register_into_engine(

@@ -34,6 +34,19 @@ pub enum FileError {
         /// Where it was looked for.
         resolved: String,
     },
+    /// The file is larger than the sandbox's string limit, the most a
+    /// script could hold of it.
+    #[error(
+        "`{path}` is {size} bytes, more than the sandbox limit of {limit} (raise it with --max-string-size)"
+    )]
+    TooLarge {
+        /// The path as given.
+        path: String,
+        /// Its size in bytes.
+        size: u64,
+        /// The limit in bytes.
+        limit: u64,
+    },
     /// The operating system failed.
     #[error("`{path}`: {message}")]
     Io {
@@ -214,13 +227,37 @@ impl ScriptContext {
         Ok(())
     }
 
-    /// Reads a whole file through the sandbox.
+    /// Reads a whole file through the sandbox, refusing one larger than
+    /// the string limit ([`super::Limits::max_string_size`], 0 = none)
+    /// before reading it: the text could not be held anyway, and a CSV's
+    /// cells take some 40 bytes each before Rhai sees them.
     pub fn read_file(&self, path: &str) -> Result<Vec<u8>, FileError> {
+        use std::io::Read;
         let resolved = self.resolve_read(path)?;
-        std::fs::read(&resolved).map_err(|e| FileError::Io {
+        let io = |e: std::io::Error| FileError::Io {
             path: path.to_string(),
             message: e.to_string(),
-        })
+        };
+        let limit = self.limits().max_string_size as u64;
+        let file = std::fs::File::open(&resolved).map_err(io)?;
+        let size = file.metadata().map_err(io)?.len();
+        let too_large = |size| FileError::TooLarge {
+            path: path.to_string(),
+            size,
+            limit,
+        };
+        if limit > 0 && size > limit {
+            return Err(too_large(size));
+        }
+        // The size can change while reading (a file being written): read
+        // at most one byte past the limit.
+        let mut bytes = Vec::with_capacity(size as usize);
+        let cap = if limit > 0 { limit + 1 } else { u64::MAX };
+        file.take(cap).read_to_end(&mut bytes).map_err(io)?;
+        if limit > 0 && bytes.len() as u64 > limit {
+            return Err(too_large(bytes.len() as u64));
+        }
+        Ok(bytes)
     }
 
     /// Writes `bytes` through the sandbox, atomically; returns where.

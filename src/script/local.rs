@@ -66,6 +66,10 @@ pub const MAX_MIN_ANGLE: f64 = 34.0;
 /// Most triangles per polygon accepted for `max_triangles`.
 pub const MAX_TRIANGLES: i64 = 1 << 20;
 
+/// Most triangles `save_mesh` writes (16 Mi, about 1 GB while built):
+/// the display mesh is counted before it is built.
+const MAX_EXPORT_TRIANGLES: usize = 1 << 24;
+
 /// Most display subdivisions per element edge accepted by `save_mesh`.
 pub const MAX_SUBDIVISIONS: i64 = 16;
 
@@ -619,7 +623,18 @@ fn save_mesh_local(
         )));
     }
     let resolved = writable(ctx, call, path)?;
-    let (positions, radiosity, triangles) = m.solution.display_mesh(k as usize);
+    // Counted before the mesh is built: at 16 subdivisions each element
+    // becomes 256 triangles and 153 vertices (about 10 KB).
+    let elements: usize = m.solution.polygons.iter().map(|p| p.mesh.len()).sum();
+    let k = k as usize;
+    let triangles = elements.saturating_mul(k * k);
+    if triangles > MAX_EXPORT_TRIANGLES {
+        return Err(runtime_error(format!(
+            "{call}: {elements} elements × {k}² subdivisions is {triangles} triangles, more than \
+             {MAX_EXPORT_TRIANGLES}; use fewer `subdivisions`"
+        )));
+    }
+    let (positions, radiosity, triangles) = m.solution.display_mesh(k);
     let mesh = DisplayMesh {
         positions,
         radiosity,

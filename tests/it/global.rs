@@ -651,3 +651,60 @@ fn the_floor_under_a_box_bottom_gathers_nothing_and_the_rest_does_not_share_it()
     );
     assert_eq!(bottom.nodes[0].radiosity, Spectrum::ZERO);
 }
+
+/// Initial linking makes two links per facing pair, n² of them in a large
+/// scene, and held them all before any budget was checked (a tessellated
+/// room of 20,000 faces: 2e8 pairs, tens of GB). It now counts them as it
+/// goes: a 30 × 30 tiled floor under a 30 × 30 tiled ceiling (810,000
+/// facing pairs) stops at a budget of 10,000 links, from `initial_links`
+/// and from `global_pass`, with the budget's message; with room to spare
+/// the count is two per facing pair.
+#[test]
+fn initial_linking_stops_at_max_links_before_storing_them() {
+    let tiles = |s: &mut Scene, n: usize, y: f64, up: bool, m: Material| {
+        for i in 0..n {
+            for j in 0..n {
+                let o = DVec3::new(i as f64, y, j as f64);
+                let (u, v) = (DVec3::Z, DVec3::X);
+                let (u, v) = if up { (u, v) } else { (v, u) };
+                s.add_quad(o, u, v, m).unwrap();
+            }
+        }
+    };
+    let mut s = Scene::new();
+    tiles(&mut s, 30, 0.0, true, grey(0.5));
+    tiles(&mut s, 30, 3.0, false, light(1.0));
+    let tracer = Tracer::new(&s);
+    let small = LinkingOptions {
+        max_links: 10_000,
+        ..Default::default()
+    };
+    let e = initial_links(&s, &tracer, &small, &Control::none()).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            GlobalError::Budget {
+                what: "links",
+                limit: 10_000
+            }
+        ),
+        "{e}"
+    );
+    let opts = GlobalOptions {
+        max_links: 10_000,
+        ..GlobalOptions::with_accuracy(Accuracy::Low)
+    };
+    let e = global_pass(&s, &tracer, None, &opts, &Control::none()).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("more than 10000 links; raise max_links"),
+        "{e}"
+    );
+
+    let mut few = Scene::new();
+    tiles(&mut few, 3, 0.0, true, grey(0.5));
+    tiles(&mut few, 3, 3.0, false, light(1.0));
+    let t = Tracer::new(&few);
+    let l = initial_links(&few, &t, &LinkingOptions::default(), &Control::none()).unwrap();
+    assert_eq!(l.stats.initial_links, 2 * 81);
+}

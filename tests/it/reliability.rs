@@ -590,6 +590,25 @@ fn command_line_flags_change_the_limits() {
         assert_eq!(code, 1, "{flag} {value}: {err}");
         assert!(err.contains(needle), "{flag} {value}: {err}");
     }
+    // Files larger than the string limit are refused before they are read
+    // (a CSV's cells took some 40 bytes each before Rhai's size checks).
+    sb.write("big.csv", &"1,2,3\n".repeat(100));
+    let file = sb.write(
+        "big.rhai",
+        "try { read_csv(\"big.csv\"); } catch (e) { print(e); throw e; }",
+    );
+    assert_eq!(cli(sb.root(), &[], &file).0, 0);
+    let (code, err) = cli(sb.root(), &["--max-string-size", "500"], &file);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("read_csv: `big.csv` is 600 bytes, more than the sandbox limit of 500"),
+        "{err}"
+    );
+    let file = sb.write("bigt.rhai", "read_text(\"big.csv\");");
+    let (code, err) = cli(sb.root(), &["--max-string-size", "599"], &file);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("read_text: `big.csv` is 600 bytes"), "{err}");
+    assert_eq!(cli(sb.root(), &["--max-string-size", "600"], &file).0, 0);
     // Import depth.
     sb.write("i0.rhai", "import \"i1\" as n;");
     sb.write("i1.rhai", "import \"i2\" as n;");

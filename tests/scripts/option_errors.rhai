@@ -38,3 +38,15 @@ t::assert_true(e.contains("cannot plot the y axis") && e.contains("1e300"), e);
 e = error_of(|| plot(#{ x: [1, 2], y: [[1e-300, 1e300]], log_y: true }).save(out_path("decades.png")));
 t::assert_true(e.contains("at most 300 decades"), e);
 t::assert_true(!file_exists(out_path("huge.png")) && !file_exists(out_path("decades.png")), "no file for a refused plot");
+
+// D1/D2 wedges are sources' vertices × the scene's edges: a budget stops
+// their enumeration before they fill memory.
+let room = scene();
+room.add_quad([-2, 0, -2], [0, 0, 4], [4, 0, 0], diffuse(0.5));
+room.add_box([-0.5, 0, -0.5], [0.5, 1, 0.5], diffuse(0.5));
+room.add_quad([-0.25, 2, -0.25], [0.5, 0, 0], [0, 0, 0.5], material(#{ emission: [5, 5, 5] }));
+e = error_of(|| discontinuities(room, #{ max_wedges: 5 }));
+t::assert_true(e.contains("more than 5 D1/D2 wedges") && e.contains("raise max_wedges"), e);
+e = error_of(|| discontinuities(room, #{ max_wedges: 0 }));
+t::assert_true(e.contains("expected a positive integer for `max_wedges`, got 0"), e);
+t::assert_true(discontinuities(room, #{ max_wedges: 1000 }).count() > 0, "a budget with room to spare");
