@@ -131,7 +131,19 @@ pub enum MeshError {
     /// spade refused the vertices (non-finite or too large coordinates).
     #[error("triangulation failed: {0}")]
     Triangulation(String),
+    /// The constraints cross or touch one another more than [`MAX_CUTS`]
+    /// times: each crossing is a mesh vertex, held before triangulation.
+    #[error(
+        "the constraint segments cross or meet more than {0} times; use fewer discontinuities \
+         (\"d0\" or \"none\") or fewer primary sources"
+    )]
+    TooManyCrossings(usize),
 }
+
+/// Most crossings and T-junctions among one polygon's constraints (about
+/// 100 MB with the vertex pool): 12,000 D2 lines under a plant can cross
+/// 7e7 times, some 20 GB before spade's share.
+pub const MAX_CUTS: usize = 1 << 22;
 
 /// An immutable triangle mesh of one polygon in its 2D frame.
 ///
@@ -439,7 +451,7 @@ pub fn build_mesh(
     let segs = merge_collinear(segs, tol);
 
     // 3. Split at crossings and at vertices lying on segments; pool vertices.
-    let (pool, pieces) = arrange(&segs, &extra, tol);
+    let (pool, pieces) = arrange(&segs, &extra, tol)?;
     stats.pieces = pieces.len();
 
     // 4. Triangulate, rebuilding without any piece that makes spade panic.
@@ -877,8 +889,9 @@ fn arrange(
     segs: &[(DVec2, DVec2, EdgeClass)],
     extra: &[DVec2],
     tol: f64,
-) -> (Vec<DVec2>, Vec<Piece>) {
+) -> Result<(Vec<DVec2>, Vec<Piece>), MeshError> {
     let n = segs.len();
+    let mut cut_count = 0usize;
     // Cut points per segment, as (parameter, point).
     let mut cuts: Vec<Vec<(f64, DVec2)>> = segs.iter().map(|_| Vec::new()).collect();
     let boxes: Vec<(DVec2, DVec2)> = segs
@@ -920,6 +933,7 @@ fn arrange(
             for (p, s) in [(c, i), (d, i), (a, j), (b, j)] {
                 if let Some(t) = on_interior(p, s) {
                     cuts[s].push((t, p));
+                    cut_count += 1;
                 }
             }
             // Proper crossings, decided exactly.
@@ -936,13 +950,20 @@ fn arrange(
                 if t > 0.0 && t < 1.0 && u > 0.0 && u < 1.0 {
                     cuts[i].push((t, p));
                     cuts[j].push((u, p));
+                    cut_count += 2;
                 }
             }
         }
         for &p in extra {
             if let Some(t) = on_interior(p, i) {
                 cuts[i].push((t, p));
+                cut_count += 1;
             }
+        }
+        // Checked per segment: at most a few entries per other segment past
+        // the budget.
+        if cut_count > MAX_CUTS {
+            return Err(MeshError::TooManyCrossings(MAX_CUTS));
         }
     }
     let mut pool = Pool::new(tol);
@@ -990,7 +1011,7 @@ fn arrange(
             class: pieces[&k],
         })
         .collect();
-    (pool.points, pieces)
+    Ok((pool.points, pieces))
 }
 
 #[cfg(test)]

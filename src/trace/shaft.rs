@@ -30,9 +30,30 @@ pub(crate) struct Shaft {
     pub planes: Vec<HalfSpace>,
 }
 
+/// Above this many point tests (`|a|·|b|·(|a| + |b|)`, one per candidate
+/// plane and point) the candidate planes come from [`SUBSAMPLE`] vertices
+/// of each polygon: two 1,000-vertex polygons took 2 s per shaft, two at
+/// 100,000 would take days.
+const FULL_WORK: usize = 1 << 20;
+
+/// Vertices per polygon whose hull faces are tried above [`FULL_WORK`].
+const SUBSAMPLE: usize = 16;
+
+/// Every `len / SUBSAMPLE`-th vertex of a convex ring (convex again, and
+/// on the polygon's hull).
+fn subsample(p: &[DVec3]) -> Vec<DVec3> {
+    let step = p.len().div_ceil(SUBSAMPLE).max(1);
+    p.iter().step_by(step).copied().collect()
+}
+
 impl Shaft {
     /// Builds the shaft between polygons `a` and `b` (vertex rings);
     /// `eps` is the absolute tolerance each half-space is loosened by.
+    ///
+    /// Each plane is placed at the extreme of every vertex of both, so the
+    /// shaft holds them whichever normals are tried: for large polygons
+    /// the normals of a subsample's hull faces keep it conservative, and
+    /// nearly as tight, at O(|a| + |b|) cost.
     pub fn new(a: &[DVec3], b: &[DVec3], eps: f64) -> Shaft {
         let bounds = Aabb::of_points(a.iter().chain(b.iter()).copied());
         let mut shaft = Shaft {
@@ -47,9 +68,22 @@ impl Shaft {
         if scale == 0.0 {
             return shaft;
         }
+        let work = a
+            .len()
+            .saturating_mul(b.len())
+            .saturating_mul(a.len() + b.len());
+        let (sa, sb);
+        let (a, b, tol) = if work > FULL_WORK {
+            (sa, sb) = (subsample(a), subsample(b));
+            // A subsample's hull face is a face of the whole hull only
+            // approximately: keep it when its vertex is near the extreme.
+            (&sa[..], &sb[..], 1e-2 * scale)
+        } else {
+            (a, b, 1e-9 * scale)
+        };
         // A plane through `through` with normal `n`: keep each side on which
-        // `through` is (within tolerance) the extreme point of the set.
-        let tol = 1e-9 * scale;
+        // `through` is (within tolerance) the extreme point of the set,
+        // placed at the extreme.
         let mut add = |n: DVec3, through: DVec3| {
             let len = n.length();
             if len.is_nan() || len <= 1e-12 * scale * scale {

@@ -1287,3 +1287,35 @@ mod pass {
         }
     }
 }
+
+/// Every crossing of two constraints is a mesh vertex held before spade
+/// triangulates: a lattice of 2,100 × 2,100 lines (4.4 million crossings)
+/// stops at `MAX_CUTS` with a message naming the remedy, and one of
+/// 40 × 40 lines meshes.
+#[test]
+fn constraints_crossing_millions_of_times_are_refused_not_meshed() {
+    use penumbra::local::mesh::{MAX_CUTS, MeshError};
+    let lattice = |n: usize| -> Vec<MeshConstraint> {
+        let mut c = Vec::with_capacity(2 * n);
+        for k in 0..n {
+            let t = (k as f64 + 0.5) / n as f64;
+            c.push(MeshConstraint {
+                a: DVec2::new(-0.1, t),
+                b: DVec2::new(1.1, t),
+                class: EdgeClass::D2,
+            });
+            c.push(MeshConstraint {
+                a: DVec2::new(t, -0.1),
+                b: DVec2::new(t, 1.1),
+                class: EdgeClass::D2,
+            });
+        }
+        c
+    };
+    let opts = MeshOptions::default();
+    let e = build_mesh(&square(1.0), &lattice(2100), &[], &opts).unwrap_err();
+    assert_eq!(e, MeshError::TooManyCrossings(MAX_CUTS));
+    assert!(e.to_string().contains("use fewer discontinuities"), "{e}");
+    let m = build_mesh(&square(1.0), &lattice(40), &[], &opts).unwrap();
+    assert!(m.len() >= 2 * 41 * 41, "{}", m.len());
+}

@@ -420,3 +420,61 @@ fn sampled_visibility_is_unbiased_against_an_exact_occluder() {
         );
     }
 }
+
+/// Between two 2,000-vertex discs the shaft's candidate planes come from
+/// a subsample of each (all 2,000 × 2,000 hull planes, each tested
+/// against 4,000 points, took minutes): it stays conservative — a blocker
+/// on any segment between them is a candidate, wherever it is — and still
+/// cuts what lies beside the hull inside the bounding box.
+#[test]
+fn shaft_between_polygons_of_thousands_of_vertices_stays_conservative() {
+    let disc = |n: usize, y: f64, r: f64, up: bool| -> Vec<DVec3> {
+        let mut p: Vec<DVec3> = (0..n)
+            .map(|k| {
+                let a = std::f64::consts::TAU * k as f64 / n as f64;
+                v(r * a.cos(), y, -r * a.sin())
+            })
+            .collect();
+        if !up {
+            p.reverse();
+        }
+        p
+    };
+    let mut s = Scene::new();
+    let a = s.add_polygon(&disc(2000, 0.0, 1.0, true), grey()).unwrap()[0];
+    let b = s.add_polygon(&disc(2000, 2.0, 1.0, false), grey()).unwrap()[0];
+    assert_eq!(s.polygons[a].vertices.len(), 2000);
+    // Small blockers on segments from a's rim to b's rim, at many angles,
+    // and one beside the hull (inside the bounding box only in x and z at
+    // its corner).
+    let mut blockers = Vec::new();
+    for k in 0..24 {
+        let t = std::f64::consts::TAU * (k as f64 + 0.37) / 24.0;
+        let (p, q) = (v(t.cos(), 0.0, -t.sin()), v(-t.cos(), 2.0, t.sin()));
+        let m = p + (q - p) * 0.25;
+        blockers.push(
+            s.add_quad(
+                m - v(0.01, 0.0, 0.01),
+                v(0.0, 0.0, 0.02),
+                v(0.02, 0.0, 0.0),
+                grey(),
+            )
+            .unwrap(),
+        );
+    }
+    let aside = s
+        .add_quad(
+            v(0.9, 1.0, 0.9),
+            v(0.0, 0.0, 0.05),
+            v(0.05, 0.0, 0.0),
+            grey(),
+        )
+        .unwrap();
+    let tr = Tracer::new(&s);
+    let (pa, pb) = (&s.polygons[a].vertices, &s.polygons[b].vertices);
+    let cand = tr.shaft_candidates(pa, pb, &[a, b]);
+    for &k in &blockers {
+        assert!(cand.contains(&k), "blocker {k} missing from {cand:?}");
+    }
+    assert!(!cand.contains(&aside), "{cand:?}");
+}
