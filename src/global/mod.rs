@@ -801,13 +801,21 @@ fn refine_all(
         control.check()?;
         let snapshot = refine::Snapshot::take(&hierarchy.trees, min_area);
         let total_nodes = hierarchy.node_count();
-        let node_counts: Vec<usize> = hierarchy.trees.iter().map(|t| t.nodes.len()).collect();
         let link_counts: Vec<usize> = hierarchy
             .trees
             .iter()
             .map(|t| t.nodes.iter().map(|n| n.links.len()).sum())
             .collect();
-        let total_links: usize = link_counts.iter().sum();
+        // Trees without reflectance keep their links; the others decide
+        // theirs again and count them into `links_total` as they go.
+        let kept_links: usize = link_counts
+            .iter()
+            .zip(reflectance.iter())
+            .filter(|(_, rho)| rho.max_channel() <= 0.0)
+            .map(|(&n, _)| n)
+            .sum();
+        let nodes_total = std::sync::atomic::AtomicUsize::new(total_nodes);
+        let links_total = std::sync::atomic::AtomicUsize::new(kept_links);
         let outcomes: Vec<refine::PassOutcome> = hierarchy
             .trees
             .par_iter_mut()
@@ -822,12 +830,8 @@ fn refine_all(
                     min_area,
                     mode,
                     rays: options.visibility_rays,
-                    max_nodes: options
-                        .max_nodes
-                        .saturating_sub(total_nodes - node_counts[p]),
-                    max_links: options
-                        .max_links
-                        .saturating_sub(total_links - link_counts[p]),
+                    nodes: &nodes_total,
+                    links: &links_total,
                     budget: (options.max_nodes, options.max_links),
                     control,
                 };

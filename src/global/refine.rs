@@ -45,6 +45,7 @@ use super::{GlobalError, Link};
 use crate::geom::DVec3;
 use crate::scene::{Scene, Spectrum};
 use crate::trace::Tracer;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// What a source node looks like to the receivers during one pass.
 #[derive(Clone, Debug)]
@@ -107,11 +108,14 @@ pub(crate) struct RefineContext<'a> {
     pub min_area: f64,
     pub mode: Subdivision,
     pub rays: u32,
-    /// This tree's share of the node budget.
-    pub max_nodes: usize,
-    /// This tree's share of the link budget.
-    pub max_links: usize,
-    /// The global budgets, for the error message.
+    /// Nodes in all trees, shared by the trees refining in parallel: a
+    /// tree's own count against what the others had at the start let every
+    /// tree grow to the whole budget, T times it in all.
+    pub nodes: &'a AtomicUsize,
+    /// Links decided so far in this pass over all trees (and those of
+    /// trees not refined), shared likewise.
+    pub links: &'a AtomicUsize,
+    /// The budgets (nodes, links).
     pub budget: (usize, usize),
     /// Checked every [`CHECK_EVERY`] links: one tree's refinement can take
     /// millions of links, tens of seconds.
@@ -174,6 +178,10 @@ pub(crate) fn refine_tree(
     let mut stack: Vec<(NodeIndex, Link)> = Vec::new();
     let mut links_here = 0usize;
     let mut decided = 0usize;
+    // This tree's links (kept and still to decide) as last added to
+    // `ctx.links`; only ever grows, as each decision replaces a link by
+    // one or more.
+    let mut reported = 0usize;
     for i in 0..n0 {
         let links = std::mem::take(&mut tree.nodes[i].links);
         // Process in stored order: push reversed onto the stack.
@@ -190,12 +198,14 @@ pub(crate) fn refine_tree(
                     links_here += 1;
                 }
                 Split::Receiver => {
+                    let before = tree.nodes.len();
                     if !tree.subdivide(node, ctx.min_area, ctx.mode) {
                         tree.nodes[node as usize].links.push(link);
                         links_here += 1;
                         continue;
                     }
-                    if tree.nodes.len() > ctx.max_nodes {
+                    let added = tree.nodes.len() - before;
+                    if ctx.nodes.fetch_add(added, Ordering::Relaxed) + added > ctx.budget.0 {
                         return Err(GlobalError::Budget {
                             what: "nodes",
                             limit: ctx.budget.0,
@@ -263,11 +273,17 @@ pub(crate) fn refine_tree(
                     }
                 }
             }
-            if links_here + stack.len() > ctx.max_links {
-                return Err(GlobalError::Budget {
-                    what: "links",
-                    limit: ctx.budget.1,
-                });
+            let pending = links_here + stack.len();
+            if pending > reported {
+                let total = ctx.links.fetch_add(pending - reported, Ordering::Relaxed) + pending
+                    - reported;
+                reported = pending;
+                if total > ctx.budget.1 {
+                    return Err(GlobalError::Budget {
+                        what: "links",
+                        limit: ctx.budget.1,
+                    });
+                }
             }
         }
     }
