@@ -6,6 +6,7 @@
 //! one of the pieces it came from, so exact inputs give exact outputs.
 
 use super::{Order, Segment};
+use crate::control::{Cancelled, Control};
 use crate::geom::{ConvexPolygon2, DVec2};
 
 /// Tolerances of the clean-up, in the receiver's units.
@@ -38,7 +39,8 @@ pub(crate) fn clean(
     outline: &ConvexPolygon2,
     segments: &[Segment],
     tol: CleanupTolerances,
-) -> Vec<Segment> {
+    control: &Control,
+) -> Result<Vec<Segment>, Cancelled> {
     // Clip to the outline.
     let mut clipped: Vec<Segment> = Vec::with_capacity(segments.len());
     for s in segments {
@@ -58,6 +60,10 @@ pub(crate) fn clean(
     // Cluster collinear segments (greedy, in input order: deterministic).
     let mut clusters: Vec<(DVec2, DVec2, Vec<usize>)> = Vec::new();
     for (i, s) in clipped.iter().enumerate() {
+        // Segments × clusters: a floor under a million traces is 1e11 steps.
+        if i % 1024 == 1023 {
+            control.check()?;
+        }
         let found = clusters.iter_mut().find(|(o, dir, _)| {
             let off = |p: DVec2| (p - *o).perp_dot(*dir).abs();
             off(s.a) <= tol.collinear && off(s.b) <= tol.collinear
@@ -179,7 +185,7 @@ pub(crate) fn clean(
             .then(x.source.cmp(&y.source))
             .then(x.occluder.cmp(&y.occluder))
     });
-    out
+    Ok(out)
 }
 
 /// The parts of `[lo, hi]` not covered by the sorted disjoint `covered`.

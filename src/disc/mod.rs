@@ -379,7 +379,7 @@ pub fn locate(
         .enumerate()
         .map(|(i, segs)| {
             if segs.is_empty() {
-                return Vec::new();
+                return Ok(Vec::new());
             }
             let outline = &scene.polygons[i].outline;
             let s = outline.size();
@@ -390,9 +390,10 @@ pub fn locate(
                     collinear: (1e-8 * s).max(eps),
                     length: lt * s,
                 },
+                control,
             )
         })
-        .collect();
+        .collect::<Result<_, Cancelled>>()?;
     stats.segments = per_polygon.iter().map(Vec::len).sum();
     stats.seconds = start.elapsed().as_secs_f64();
     Ok(DiscontinuitySet {
