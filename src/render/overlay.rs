@@ -231,6 +231,10 @@ fn visible_pixels(
     out
 }
 
+/// Segments whose visible pixels are found (in parallel) before they are
+/// painted (in order).
+const OVERLAY_BATCH: usize = 1024;
+
 /// Draws the visible parts of `segments` over `image` as seen by `camera`
 /// (the image must have the camera's size), lowest class first so D0 lines
 /// end on top. Visibility rays run in parallel; painting is serial in a
@@ -252,15 +256,20 @@ pub fn draw_overlay(
     let size = tracer.scene_size();
     let mut order: Vec<usize> = (0..segments.len()).collect();
     order.sort_by_key(|&i| segments[i].class);
-    let pixels: Result<Vec<Vec<(i64, i64)>>, RenderError> = order
-        .par_iter()
-        .map(|&i| {
-            control.check()?;
-            Ok(visible_pixels(&segments[i], &basis, tracer, size))
-        })
-        .collect();
-    for (k, px) in pixels?.iter().enumerate() {
-        paint(image, px, segments[order[k]].class);
+    // In batches, painted in order: every segment's pixels held at once
+    // was 16 bytes per sample of every line (100,000 screen-long lines,
+    // some 14 GB).
+    for batch in order.chunks(OVERLAY_BATCH) {
+        let pixels: Result<Vec<Vec<(i64, i64)>>, RenderError> = batch
+            .par_iter()
+            .map(|&i| {
+                control.check()?;
+                Ok(visible_pixels(&segments[i], &basis, tracer, size))
+            })
+            .collect();
+        for (px, &i) in pixels?.iter().zip(batch) {
+            paint(image, px, segments[i].class);
+        }
     }
     Ok(())
 }
