@@ -67,6 +67,19 @@ pub enum GlobalError {
         /// The limit that was hit.
         limit: usize,
     },
+    /// The leaves' gather rows (each leaf gathers every link of its
+    /// ancestors) would exceed [`GATHER_ENTRIES_PER_LINK`] × `max_links`.
+    #[error(
+        "the global pass's gather rows need {entries} entries, more than {limit} (a leaf gathers \
+         every link of its ancestors); raise max_links or relax the accuracy (larger tolerance \
+         or min_area)"
+    )]
+    GatherBudget {
+        /// Entries the rows would hold.
+        entries: usize,
+        /// The limit.
+        limit: usize,
+    },
     /// An option is out of range.
     #[error("option `{name}`: {message}")]
     InvalidOption {
@@ -245,6 +258,12 @@ impl GlobalOptions {
         Ok(())
     }
 }
+
+/// Gather-row entries allowed per link of the `max_links` budget (about 40
+/// bytes each against a link's 140; 128 million entries, some 5 GB, at
+/// the default): the gallery at medium has 2.7 entries per link it holds
+/// (996,283 for 370,031), the exhibit room at high 18.9 (105,498 for 5,584).
+pub const GATHER_ENTRIES_PER_LINK: usize = 16;
 
 /// The radiosity a relative tolerance refers to.
 ///
@@ -899,6 +918,14 @@ fn solve_all(
     // Rows are cached between solves: only trees whose nodes or links
     // changed are rebuilt (most trees keep theirs across iterations).
     if rows.iter().any(Option::is_none) {
+        let limit = options.max_links.saturating_mul(GATHER_ENTRIES_PER_LINK);
+        let entries = hierarchy
+            .trees
+            .iter()
+            .fold(0usize, |sum, t| sum.saturating_add(solve::row_entries(t)));
+        if entries > limit {
+            return Err(GlobalError::GatherBudget { entries, limit });
+        }
         let snapshot = refine::Snapshot::take(&hierarchy.trees, min_area);
         hierarchy
             .trees
@@ -906,9 +933,11 @@ fn solve_all(
             .zip(rows.par_iter_mut())
             .enumerate()
             .filter(|(_, (_, r))| r.is_none())
-            .for_each(|(p, (t, r))| {
-                *r = Some(solve::leaf_rows(t, reflectance[p], &snapshot, descent))
-            });
+            .try_for_each(|(p, (t, r))| {
+                control.check()?;
+                *r = Some(solve::leaf_rows(t, reflectance[p], &snapshot, descent));
+                Ok::<(), GlobalError>(())
+            })?;
     }
     let mut change = f64::INFINITY;
     let mut remaining = f64::INFINITY;

@@ -275,8 +275,8 @@ pub(crate) fn refine_tree(
             }
             let pending = links_here + stack.len();
             if pending > reported {
-                let total = ctx.links.fetch_add(pending - reported, Ordering::Relaxed) + pending
-                    - reported;
+                let total =
+                    ctx.links.fetch_add(pending - reported, Ordering::Relaxed) + pending - reported;
                 reported = pending;
                 if total > ctx.budget.1 {
                     return Err(GlobalError::Budget {

@@ -235,6 +235,29 @@ struct Origin {
     parts: (u32, u32),
 }
 
+/// How many origins [`leaf_rows`] makes for `tree`: every leaf gathers
+/// each link of its ancestors and its own, so a root holding 1,000 links
+/// over a million leaves is 1e9 (40 GB). Counted in O(nodes) before the
+/// rows are built.
+pub(crate) fn row_entries(tree: &Tree) -> usize {
+    let mut total = 0usize;
+    let mut stack: Vec<(NodeIndex, usize)> = vec![(0, 0)];
+    while let Some((i, above)) = stack.pop() {
+        let Some(n) = tree.nodes.get(i as usize) else {
+            continue;
+        };
+        let here = above + n.links.len();
+        match n.children {
+            Some([l, r]) => {
+                stack.push((r, here));
+                stack.push((l, here));
+            }
+            None => total = total.saturating_add(here),
+        }
+    }
+    total
+}
+
 /// The gather rows of every leaf of `tree` (none carry terms when the
 /// polygon reflects nothing).
 pub(crate) fn leaf_rows(

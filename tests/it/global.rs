@@ -708,3 +708,31 @@ fn initial_linking_stops_at_max_links_before_storing_them() {
     let l = initial_links(&few, &t, &LinkingOptions::default(), &Control::none()).unwrap();
     assert_eq!(l.stats.initial_links, 2 * 81);
 }
+
+/// Each leaf gathers every link of its ancestors, so the gather rows can
+/// outgrow the links many times over (a root holding 1,000 links over a
+/// million leaves: 1e9 entries, 40 GB); they are counted before they are
+/// built and held to 16 per link of `max_links`. The exhibit room at high
+/// has 18.9 entries per link it holds: with `max_links` just above its
+/// link count the rows are refused with their own message, not built.
+#[test]
+fn gather_rows_beyond_their_budget_are_refused_before_they_are_built() {
+    let mut s = penumbra::scene::library::exhibit_room().unwrap();
+    s.stack_coincident();
+    let tracer = Tracer::new(&s);
+    let opts = GlobalOptions::with_accuracy(Accuracy::High);
+    let g = global_pass(&s, &tracer, None, &opts, &Control::none()).unwrap();
+    let links = g.stats.total_links;
+    let tight = GlobalOptions {
+        max_links: links + 10,
+        ..opts
+    };
+    let e = global_pass(&s, &tracer, None, &tight, &Control::none()).unwrap_err();
+    match e {
+        GlobalError::GatherBudget { entries, limit } => {
+            assert_eq!(limit, 16 * (links + 10));
+            assert!(entries > limit);
+        }
+        e => panic!("expected the gather budget, got {e}"),
+    }
+}
