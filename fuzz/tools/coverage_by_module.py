@@ -66,10 +66,15 @@ def main(argv):
     old = load(argv[1]) if len(argv) == 3 else {}
     if not new:
         sys.exit(f"no COVERED_FUNC lines in {argv[-1]}: run with -runs=0 -print_coverage=1")
+    # Module totals are summed from each output on its own: between two
+    # builds the functions' lines move, so matching them would drop the
+    # moved ones from "before" (session 13: `local` read 779 instead of
+    # 1,295).
     rows = collections.defaultdict(lambda: [0, 0, 0])
+    for key, (covered, _) in old.items():
+        rows[group(key[1])][0] += covered
     for key, (covered, total) in new.items():
         g = rows[group(key[1])]
-        g[0] += old.get(key, (0, 0))[0]
         g[1] += covered
         g[2] += total
     print(f"{'where':32s} {'before':>7s} {'after':>7s} {'of':>7s} {'gain':>6s}")
@@ -77,7 +82,7 @@ def main(argv):
         if total:
             print(f"{name:32s} {before:7d} {after:7d} {total:7d} {after - before:+6d}")
     if old:
-        print("\npenumbra functions that gained edges:")
+        print("\npenumbra functions that gained edges (matched by name and line):")
         gains = []
         for key, (covered, _) in new.items():
             if group(key[1]).startswith("penumbra/"):
