@@ -142,10 +142,18 @@ pub fn initial_links(
     let eps = 1e-9 * scene.size();
     let emitted = scene.emitted_power().max(f64::MIN_POSITIVE);
     let done = std::sync::atomic::AtomicU64::new(0);
+    // Every facing pair is two links in the stats, whatever becomes of
+    // them; each task charges its pairs in batches of 64.
     let made = std::sync::atomic::AtomicUsize::new(0);
-    let over_budget = || GlobalError::Budget {
-        what: "links",
-        limit: options.max_links,
+    let charge = |pairs: usize| -> Result<(), GlobalError> {
+        let links = 2 * pairs;
+        if made.fetch_add(links, std::sync::atomic::Ordering::Relaxed) + links > options.max_links {
+            return Err(GlobalError::Budget {
+                what: "links",
+                limit: options.max_links,
+            });
+        }
+        Ok(())
     };
     control.progress("initial linking", 0, Some(n as u64));
     // Each unordered pair (r, s), r < s, is handled by r's task: visibility
@@ -167,13 +175,7 @@ pub fn initial_links(
                 facing += 1;
                 if facing.is_multiple_of(64) {
                     control.check()?;
-                    // Every facing pair is two links in the stats, whatever
-                    // becomes of them.
-                    let total =
-                        made.fetch_add(2 * 64, std::sync::atomic::Ordering::Relaxed) + 2 * 64;
-                    if total > options.max_links {
-                        return Err(over_budget());
-                    }
+                    charge(64)?;
                 }
                 let prim = is_primary[r] || is_primary[s];
                 let cull = |f: f64| !prim && f < options.cull_threshold;
@@ -242,11 +244,7 @@ pub fn initial_links(
                 ];
                 out.push((s, links));
             }
-            let total = made.fetch_add(2 * (facing % 64), std::sync::atomic::Ordering::Relaxed)
-                + 2 * (facing % 64);
-            if total > options.max_links {
-                return Err(over_budget());
-            }
+            charge(facing % 64)?;
             let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
             control.progress("initial linking", d, Some(n as u64));
             Ok(out)
