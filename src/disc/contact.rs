@@ -14,7 +14,7 @@ use super::visibility::{RawSegment, plane_section};
 use super::{Order, Segment};
 use crate::geom::{Aabb, DVec3};
 use crate::scene::{Polygon, PolygonId, Scene};
-use crate::trace::Tracer;
+use crate::trace::{Tracer, box_heights};
 
 /// Largest gap, as a fraction of the hugging polygon's own size (its
 /// bounding-box diagonal), at which its footprint counts as a D0
@@ -28,28 +28,44 @@ pub const HUG_RATIO: f64 = 0.02;
 const PARALLEL: f64 = 1e-9;
 
 /// The D0 segments on receiver `a`: for every polygon `b` whose box
-/// overlaps `a`'s, the section of `b` by `a`'s plane clipped to `a`, when
-/// `b` reaches `a`'s front side. Segments on `a`'s boundary are removed
-/// later by the clean-up. Also the footprints of polygons hugging `a`
-/// (see [`footprint_on`]); `reach` is [`hug_reach`].
+/// overlaps `a`'s and reaches its front, the section of `b` by `a`'s plane
+/// clipped to `a`, when `b` reaches `a`'s front side. Segments on `a`'s
+/// boundary are removed later by the clean-up. Also the footprints of the
+/// polygons that may hug `a` (`huggers`, from [`huggers`]; see
+/// [`footprint_on`]).
 pub(crate) fn contacts_on(
     scene: &Scene,
     tracer: &Tracer,
     a: PolygonId,
     eps: f64,
-    reach: f64,
+    huggers: &[PolygonId],
     out: &mut Vec<RawSegment>,
 ) {
     let pa = &scene.polygons[a];
-    let hug_box = {
-        let b = pa.bounds();
-        let pad = DVec3::splat(reach);
-        Aabb {
-            min: b.min - pad,
-            max: b.max + pad,
-        }
-    };
-    for b in tracer.query_aabb(&hug_box) {
+    let (n, o) = (pa.frame.n, pa.frame.origin);
+    // Only a box with a corner in front of the plane and one on or behind
+    // it can hold a polygon crossing to the front: the triangles of a fan
+    // lying in the plane are never visited.
+    let mut candidates = tracer.query_where(&pa.bounds(), |min, max| {
+        let (lo, hi) = box_heights(min, max, n, o);
+        lo <= eps && hi > eps
+    });
+    candidates.extend_from_slice(huggers);
+    candidates.sort_unstable();
+    candidates.dedup();
+    contacts_from(scene, a, &candidates, eps, out);
+}
+
+/// [`contacts_on`] over the given candidates (ascending).
+fn contacts_from(
+    scene: &Scene,
+    a: PolygonId,
+    candidates: &[PolygonId],
+    eps: f64,
+    out: &mut Vec<RawSegment>,
+) {
+    let pa = &scene.polygons[a];
+    for &b in candidates {
         if b == a {
             continue;
         }
@@ -68,6 +84,47 @@ pub(crate) fn contacts_on(
         }
         push_clipped(pa, a, b, p, q, out);
     }
+}
+
+/// The polygons parallel to `b` that `b` may hug ([`footprint_on`]): those
+/// whose boxes come within [`HUG_RATIO`] of `b`'s size of its plane, and
+/// are not wholly in it. Each polygon's reach is its own, so a ground plane
+/// a kilometre across does not widen the search around a picture frame.
+pub(crate) fn hugged_by(scene: &Scene, tracer: &Tracer, b: PolygonId, eps: f64) -> Vec<PolygonId> {
+    let pb = &scene.polygons[b];
+    let bounds = pb.bounds();
+    // A part per mille more than the ratio, for planes parallel only to
+    // within `PARALLEL`.
+    let reach = 1.001 * HUG_RATIO * bounds.diagonal() + eps;
+    let pad = DVec3::splat(reach);
+    let hug_box = Aabb {
+        min: bounds.min - pad,
+        max: bounds.max + pad,
+    };
+    let (n, o) = (pb.frame.n, pb.frame.origin);
+    let mut out = tracer.query_where(&hug_box, |min, max| {
+        let (lo, hi) = box_heights(min, max, n, o);
+        let within = lo <= reach && hi >= -reach;
+        let in_plane = lo >= -eps && hi <= eps;
+        within && !in_plane
+    });
+    out.retain(|&a| a != b && 1.0 - n.dot(scene.polygons[a].frame.n).abs() <= PARALLEL);
+    out
+}
+
+/// Per receiver, the polygons that may hug it ([`hugged_by`] inverted), each
+/// list ascending.
+pub(crate) fn huggers(found: Vec<(PolygonId, Vec<PolygonId>)>, n: usize) -> Vec<Vec<PolygonId>> {
+    let mut by_receiver = vec![Vec::new(); n];
+    for (b, receivers) in found {
+        for a in receivers {
+            by_receiver[a].push(b);
+        }
+    }
+    for list in &mut by_receiver {
+        list.sort_unstable();
+    }
+    by_receiver
 }
 
 /// Pushes the world segment p–q, clipped to `pa`, as a D0 segment of `a`
@@ -100,17 +157,6 @@ fn push_clipped(
     });
 }
 
-/// The largest gap any polygon of `scene` can hug another at
-/// ([`HUG_RATIO`] of the largest polygon).
-pub(crate) fn hug_reach(scene: &Scene) -> f64 {
-    HUG_RATIO
-        * scene
-            .polygons
-            .iter()
-            .map(|p| p.bounds().diagonal())
-            .fold(0.0, f64::max)
-}
-
 /// When `pb` lies parallel to `pa`, in front of it and within [`HUG_RATIO`]
 /// of its own size, pushes the edges of its footprint on `pa` (clipped to
 /// `pa`) as D0 segments and returns true.
@@ -138,4 +184,101 @@ fn footprint_on(
         push_clipped(pa, a, b, pb.vertices[i], pb.vertices[(i + 1) % k], out);
     }
     true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{Material, Spectrum};
+
+    fn v(x: f64, y: f64, z: f64) -> DVec3 {
+        DVec3::new(x, y, z)
+    }
+
+    #[test]
+    fn the_searches_find_what_testing_every_pair_finds() {
+        // A kilometre of ground, boxes on it, rugs and plates at gaps
+        // below and above 2 % of their own size, a fan of triangles lying
+        // in the ground's plane, a wall through it and a lamp: the search
+        // by plane and by each polygon's own reach must miss nothing a
+        // test of every pair finds.
+        let grey = Material::diffuse(Spectrum::splat(0.5));
+        let mut s = Scene::new();
+        s.add_quad(
+            v(-500.0, 0.0, 500.0),
+            v(1000.0, 0.0, 0.0),
+            v(0.0, 0.0, -1000.0),
+            grey,
+        )
+        .unwrap();
+        for k in 0..6 {
+            let x = 3.0 * k as f64;
+            s.add_box(v(x, 0.0, 0.0), v(x + 1.0, 1.0, 1.0), grey)
+                .unwrap();
+            // A plate hugging the box's top at 1 % and 3 % of its size.
+            let gap = if k % 2 == 0 { 0.01 } else { 0.03 };
+            s.add_quad(
+                v(x + 0.2, 1.0 + gap, 0.8),
+                v(0.5, 0.0, 0.0),
+                v(0.0, 0.0, -0.5),
+                grey,
+            )
+            .unwrap();
+            // A rug on the ground beside it, half under the box.
+            s.add_quad(
+                v(x + 0.5, 0.005, 1.5),
+                v(1.0, 0.0, 0.0),
+                v(0.0, 0.0, -1.0),
+                grey,
+            )
+            .unwrap();
+        }
+        for k in 0..40 {
+            let (a0, a1) = (k as f64 * 0.157, (k + 1) as f64 * 0.157);
+            let rim = |a: f64| v(-10.0 + 2.0 * a.cos(), 0.0, -2.0 * a.sin());
+            s.add_polygon(&[v(-10.0, 0.0, 0.0), rim(a0), rim(a1)], grey)
+                .unwrap();
+        }
+        s.add_quad(
+            v(-20.0, -1.0, 3.0),
+            v(30.0, 0.0, 0.0),
+            v(0.0, 3.0, 0.0),
+            grey,
+        )
+        .unwrap();
+        s.add_quad(v(0.0, 5.0, 0.0), v(0.0, 0.0, 1.0), v(1.0, 0.0, 0.0), grey)
+            .unwrap();
+        let tracer = Tracer::new(&s);
+        let eps = 1e-9 * s.size();
+        let n = s.polygon_count();
+        let found: Vec<_> = (0..n)
+            .map(|b| (b, hugged_by(&s, &tracer, b, eps)))
+            .collect();
+        let hugs = huggers(found, n);
+        let all: Vec<PolygonId> = (0..n).collect();
+        let mut total = 0;
+        for (a, hugs_a) in hugs.iter().enumerate() {
+            let (mut got, mut want) = (Vec::new(), Vec::new());
+            contacts_on(&s, &tracer, a, eps, hugs_a, &mut got);
+            contacts_from(&s, a, &all, eps, &mut want);
+            let key = |r: &RawSegment| {
+                (
+                    r.segment.source,
+                    r.segment.a.x,
+                    r.segment.a.y,
+                    r.segment.b.x,
+                    r.segment.b.y,
+                )
+            };
+            assert_eq!(
+                got.iter().map(key).collect::<Vec<_>>(),
+                want.iter().map(key).collect::<Vec<_>>(),
+                "receiver {a}"
+            );
+            total += want.len();
+        }
+        // The ground's box footprints and rugs, the tops' plates at 1 %,
+        // the wall's line: the test is not vacuous.
+        assert!(total >= 6 * 4 + 6 * 4 + 3 * 4, "{total}");
+    }
 }

@@ -329,14 +329,23 @@ pub fn locate(
     if want(Order::D0) {
         control.check()?;
         let ids: Vec<PolygonId> = (0..n).collect();
-        let reach = contact::hug_reach(scene);
+        let mut hugs = Vec::with_capacity(n);
+        for chunk in ids.chunks(CHUNK) {
+            control.check()?;
+            let found: Vec<(PolygonId, Vec<PolygonId>)> = chunk
+                .par_iter()
+                .map(|&b| (b, contact::hugged_by(scene, tracer, b, eps)))
+                .collect();
+            hugs.extend(found);
+        }
+        let hugs = contact::huggers(hugs, n);
         for (ci, chunk) in ids.chunks(CHUNK).enumerate() {
             control.check()?;
             let found: Vec<Vec<RawSegment>> = chunk
                 .par_iter()
                 .map(|&a| {
                     let mut out = Vec::new();
-                    contact::contacts_on(scene, tracer, a, eps, reach, &mut out);
+                    contact::contacts_on(scene, tracer, a, eps, &hugs[a], &mut out);
                     out
                 })
                 .collect();

@@ -217,6 +217,25 @@ impl ConvexPolygon2 {
         Some(part)
     }
 
+    /// True when the interiors of this polygon and `other` (both convex,
+    /// counter-clockwise) overlap by more than `eps` across: false when an
+    /// edge line of either has the other within `eps` on its outer side.
+    /// Cheaper than [`Self::intersection`] (no clipping, no allocation), for
+    /// searches that test many pairs to keep a few.
+    pub fn interiors_overlap(&self, other: &ConvexPolygon2, eps: f64) -> bool {
+        fn separates(a: &[DVec2], b: &[DVec2], eps: f64) -> bool {
+            let k = a.len();
+            (0..k).any(|i| {
+                Line2::through(a[i], a[(i + 1) % k])
+                    .is_some_and(|line| b.iter().all(|&p| line.signed_distance(p) <= eps))
+            })
+        }
+        self.points.len() >= 3
+            && other.points.len() >= 3
+            && !separates(&self.points, &other.points, eps)
+            && !separates(&other.points, &self.points, eps)
+    }
+
     /// Clips the segment `a → b` to the polygon; returns the parameter range
     /// `(t0, t1)` inside, or `None` when the segment misses it.
     pub fn clip_segment(&self, a: DVec2, b: DVec2, eps: f64) -> Option<(f64, f64)> {

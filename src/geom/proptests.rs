@@ -1,5 +1,5 @@
 //! Property tests of the 2D polygon kernels: splitting conserves area and
-//! convexity, intersection is symmetric and additive, decomposition of simple polygons conserves area with convex
+//! convexity, intersection is symmetric and additive and agrees with the overlap test, decomposition of simple polygons conserves area with convex
 //! pieces, and segment clipping stays inside.
 
 use super::polygon::signed_area;
@@ -128,6 +128,30 @@ proptest! {
         let parts: f64 = [l, r].into_iter().flatten().map(|h| area(a.intersection(&h, eps))).sum();
         prop_assert!((parts - s_ab).abs() <= tol, "{} vs {}", parts, s_ab);
         prop_assert!((area(a.intersection(&a, eps)) - a.area()).abs() <= tol);
+    }
+
+    #[test]
+    fn interiors_overlap_agrees_with_the_intersection(
+        a in convex_polygon(),
+        b in convex_polygon(),
+        shift in point(),
+    ) {
+        let b = ConvexPolygon2::new(b.points.iter().map(|&p| p + shift * 0.5).collect());
+        let eps = 1e-9 * a.size().max(b.size());
+        let overlap = a.intersection(&b, eps).map_or(0.0, |x| x.area());
+        let test = a.interiors_overlap(&b, eps);
+        prop_assert_eq!(test, b.interiors_overlap(&a, eps));
+        if overlap > 1e-6 * a.area().min(b.area()) {
+            prop_assert!(test, "overlap {} not seen", overlap);
+        }
+        if !test {
+            prop_assert!(overlap <= 1e-6 * a.area().max(b.area()), "separated, yet {} overlap", overlap);
+        }
+        // Moved apart along the line between their centroids, past both
+        // sizes, they are separated.
+        let d = (b.centroid() - a.centroid()).normalize_or(DVec2::X) * (a.size() + b.size());
+        let far = ConvexPolygon2::new(b.points.iter().map(|&p| p + d).collect());
+        prop_assert!(!a.interiors_overlap(&far, eps));
     }
 
     #[test]

@@ -464,18 +464,15 @@ pub enum SolveError {
     Local(#[from] LocalError),
 }
 
-/// Tracer + global pass + local pass in one call.
-///
-/// Discontinuity location (`crate::disc`) has no driver on main yet, so the
-/// caller passes the [`DiscontinuitySet`] (or `None` for plain meshing);
-/// once `disc::locate` exists this should call it when `None` is given.
+/// Tracer + global pass + local pass in one call, on the discontinuities
+/// the caller located (`crate::disc::locate`), or `None` for plain meshing.
 pub fn solve(
     scene: &Scene,
     discontinuities: Option<&DiscontinuitySet>,
     options: &SolveOptions,
     control: &Control,
 ) -> Result<(GlobalSolution, LocalSolution), SolveError> {
-    let tracer = Tracer::new(scene);
+    let tracer = Tracer::build(scene, control).map_err(GlobalError::from)?;
     let global = global_pass(scene, &tracer, discontinuities, &options.global, control)?;
     let local = local_pass(
         scene,

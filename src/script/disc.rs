@@ -144,7 +144,7 @@ fn discontinuities(
             ))
         })?;
     }
-    let tracer = Arc::new(Tracer::new(&scene));
+    let tracer = Arc::new(Tracer::build(&scene, ctx.control()).map_err(|e| lib_error(call, e))?);
     run_locate(ctx, call, scene, tracer, &opts)
 }
 

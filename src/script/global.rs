@@ -208,7 +208,7 @@ pub fn run_global(
     let choice = read_disc_choice(o, call, default)?;
     let tracer = match &choice {
         DiscChoice::Given(d) if Arc::ptr_eq(&d.scene, &scene) => d.tracer.clone(),
-        _ => Arc::new(Tracer::new(&scene)),
+        _ => Arc::new(Tracer::build(&scene, ctx.control()).map_err(|e| lib_error(call, e))?),
     };
     let disc = resolve_disc(
         ctx,

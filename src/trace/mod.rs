@@ -21,7 +21,8 @@ mod tests;
 
 use rayon::prelude::*;
 
-use crate::geom::{Aabb, DVec3};
+use crate::control::{Cancelled, Control};
+use crate::geom::{Aabb, ConvexPolygon2, DVec3};
 use crate::scene::{PolygonId, Scene};
 use bvh::Bvh;
 use prim::{DUMMY, PrimSet, Span};
@@ -61,6 +62,22 @@ const REL_EPS: f64 = 1e-9;
 /// a polygon edge and still count: closes cracks between polygons sharing an
 /// edge without visibly growing any polygon.
 const REL_EDGE_EPS: f64 = 1e-12;
+
+/// True when the box `[min, max]` comes within `eps` of the plane through
+/// `origin` with unit normal `n`.
+pub fn box_meets_plane(min: DVec3, max: DVec3, n: DVec3, origin: DVec3, eps: f64) -> bool {
+    let (lo, hi) = box_heights(min, max, n, origin);
+    lo <= eps && hi >= -eps
+}
+
+/// The least and greatest height of the box `[min, max]` above the plane
+/// through `origin` with unit normal `n`.
+pub fn box_heights(min: DVec3, max: DVec3, n: DVec3, origin: DVec3) -> (f64, f64) {
+    let centre = 0.5 * (min + max) - origin;
+    let reach = (0.5 * (max - min)).dot(n.abs());
+    let h = centre.dot(n);
+    (h - reach, h + reach)
+}
 
 /// The span of a ray query: (eps, t_max), with contact at the origin.
 fn ray_span(eps: f64, t_max: f64) -> Span {
@@ -108,6 +125,17 @@ pub struct Tracer {
 impl Tracer {
     /// Builds the structure over every polygon of `scene`.
     pub fn new(scene: &Scene) -> Tracer {
+        match Tracer::build(scene, &Control::none()) {
+            Ok(t) => t,
+            Err(Cancelled) => unreachable!("a control that is never cancelled"),
+        }
+    }
+
+    /// [`Tracer::new`], checking `control` between batches of the contact
+    /// search: polygons lying face to face in one plane may number in the
+    /// tens of thousands (a two-sided disc of 20,000 fan triangles, every
+    /// one touching the centre, meets 40,000² box overlaps).
+    pub fn build(scene: &Scene, control: &Control) -> Result<Tracer, Cancelled> {
         let size = scene.size();
         let n = scene.polygons.len();
         let mut input = PrimSet {
@@ -125,7 +153,7 @@ impl Tracer {
             bounds.push(p.bounds());
         }
         if n == 0 {
-            return Tracer {
+            return Ok(Tracer {
                 set: input,
                 bvh: None,
                 bounds,
@@ -133,7 +161,7 @@ impl Tracer {
                 verts,
                 contacts: Vec::new(),
                 size,
-            };
+            });
         }
         let bvh = Bvh::build(&bounds, scene.bounds(), size);
         // Reorder the prepared polygons into leaf order for locality.
@@ -157,24 +185,83 @@ impl Tracer {
             contacts: vec![Vec::new(); n],
             size,
         };
-        let eps = REL_EPS * size;
-        for (i, p) in scene.polygons.iter().enumerate() {
-            let (ni, oi) = (p.frame.n, p.frame.origin);
-            for j in tracer.query_aabb(&tracer.bounds[i]) {
-                let q = &scene.polygons[j];
-                if j > i
-                    && ni.dot(q.frame.n) < -1.0 + 1e-9
-                    && q.vertices.iter().all(|&v| (v - oi).dot(ni).abs() <= eps)
-                {
-                    tracer.contacts[i].push(j);
-                    tracer.contacts[j].push(i);
+        tracer.contacts = tracer.find_contacts(scene, control)?;
+        Ok(tracer)
+    }
+
+    /// Per polygon: the polygons in its plane (within [`REL_EPS`]), facing
+    /// the other way, whose interiors overlap its own, ascending. The tree
+    /// search skips boxes away from the plane; the interior test keeps a
+    /// fan's triangles, which all share the centre, from listing each other.
+    fn find_contacts(
+        &self,
+        scene: &Scene,
+        control: &Control,
+    ) -> Result<Vec<Vec<PolygonId>>, Cancelled> {
+        const BATCH: usize = 1024;
+        let n = scene.polygons.len();
+        let eps = REL_EPS * self.size;
+        let mut contacts = vec![Vec::new(); n];
+        let ids: Vec<PolygonId> = (0..n).collect();
+        for batch in ids.chunks(BATCH) {
+            control.check()?;
+            let found: Vec<Vec<PolygonId>> = batch
+                .par_iter()
+                .map(|&i| self.contacts_of(scene, i, eps))
+                .collect();
+            for (&i, js) in batch.iter().zip(found) {
+                for j in js {
+                    contacts[i].push(j);
+                    contacts[j].push(i);
                 }
             }
         }
-        for c in &mut tracer.contacts {
+        for c in &mut contacts {
             c.sort_unstable();
         }
-        tracer
+        Ok(contacts)
+    }
+
+    /// The contacts `j > i` of polygon `i` (see [`Tracer::find_contacts`]).
+    fn contacts_of(&self, scene: &Scene, i: PolygonId, eps: f64) -> Vec<PolygonId> {
+        let Some(bvh) = self.bvh.as_ref() else {
+            return Vec::new();
+        };
+        let p = &scene.polygons[i];
+        let (ni, oi) = (p.frame.n, p.frame.origin);
+        let bounds = &self.bounds[i];
+        let mut out = Vec::new();
+        bvh.boxes(
+            |min, max| {
+                Aabb { min, max }.overlaps(bounds, eps) && box_meets_plane(min, max, ni, oi, eps)
+            },
+            |k| {
+                let id = self.set.prims[k].id;
+                if id == DUMMY || (id as usize) <= i {
+                    return true;
+                }
+                let j = id as usize;
+                let q = &scene.polygons[j];
+                if self.bounds[j].overlaps(bounds, eps)
+                    && ni.dot(q.frame.n) < -1.0 + 1e-9
+                    && q.vertices.iter().all(|&v| (v - oi).dot(ni).abs() <= eps)
+                {
+                    // Facing the other way, it winds clockwise in i's frame.
+                    let mut points: Vec<_> =
+                        q.vertices.iter().map(|&v| p.frame.to_local(v)).collect();
+                    points.reverse();
+                    if p.outline
+                        .interiors_overlap(&ConvexPolygon2::new(points), eps)
+                    {
+                        out.push(j);
+                    }
+                }
+                true
+            },
+        );
+        out.sort_unstable();
+        out.dedup();
+        out
     }
 
     /// The polygons that may lie face to face on polygon `id`: in its plane
@@ -432,17 +519,32 @@ impl Tracer {
     /// Polygons whose bounding boxes overlap `bounds` (relative tolerance),
     /// sorted by id.
     pub fn query_aabb(&self, bounds: &Aabb) -> Vec<PolygonId> {
+        self.query_where(bounds, |_, _| true)
+    }
+
+    /// [`Tracer::query_aabb`] restricted to boxes passing `keep` (a test on
+    /// world boxes `min, max`, applied to the tree's nodes and to each
+    /// polygon's own box): a search for polygons near a plane skips the
+    /// subtrees away from it.
+    pub fn query_where(
+        &self,
+        bounds: &Aabb,
+        keep: impl Fn(DVec3, DVec3) -> bool,
+    ) -> Vec<PolygonId> {
         let Some(bvh) = self.bvh.as_ref() else {
             return Vec::new();
         };
         let eps = REL_EPS * self.size;
         let mut out = Vec::new();
         bvh.boxes(
-            |min, max| Aabb { min, max }.overlaps(bounds, eps),
+            |min, max| Aabb { min, max }.overlaps(bounds, eps) && keep(min, max),
             |k| {
                 let id = self.set.prims[k].id;
-                if id != DUMMY && self.bounds[id as usize].overlaps(bounds, eps) {
-                    out.push(id as usize);
+                if id != DUMMY {
+                    let b = &self.bounds[id as usize];
+                    if b.overlaps(bounds, eps) && keep(b.min, b.max) {
+                        out.push(id as usize);
+                    }
                 }
                 true
             },

@@ -76,6 +76,36 @@ mod oracle {
         out
     }
 
+    /// Per polygon, the polygons in its plane, facing the other way, whose
+    /// intersection has an area (by clipping, not by the separating-axis
+    /// test the tracer uses).
+    pub fn contacts(scene: &Scene, eps: f64) -> Vec<Vec<usize>> {
+        let n = scene.polygons.len();
+        let mut out = vec![Vec::new(); n];
+        for (i, row) in out.iter_mut().enumerate() {
+            let p = &scene.polygons[i];
+            for j in 0..n {
+                let q = &scene.polygons[j];
+                if i == j
+                    || p.frame.n.dot(q.frame.n) >= -1.0 + 1e-9
+                    || q.vertices.iter().any(|&x| p.frame.height(x).abs() > eps)
+                {
+                    continue;
+                }
+                let mut pts: Vec<_> = q.vertices.iter().map(|&x| p.frame.to_local(x)).collect();
+                pts.reverse();
+                let area = p
+                    .outline
+                    .intersection(&ConvexPolygon2::new(pts), eps)
+                    .map_or(0.0, |x| x.area());
+                if area > 1e-9 * p.area.min(q.area) {
+                    row.push(j);
+                }
+            }
+        }
+        out
+    }
+
     pub fn query_aabb(tr: &Tracer, bounds: &Aabb) -> Vec<usize> {
         let eps = REL_EPS * tr.size;
         (0..tr.len())
@@ -161,6 +191,14 @@ proptest! {
             prop_assert_eq!(tr.occluded(o, e, &ignore), blocked);
             let q = Aabb::of_points([o, o + (e - o) * 0.2]);
             prop_assert_eq!(tr.query_aabb(&q), oracle::query_aabb(&tr, &q));
+            // Restricted to the boxes meeting a plane through o.
+            let n = d.normalize_or(DVec3::Y);
+            let near = |min, max| box_meets_plane(min, max, n, o, 0.1);
+            let want: Vec<usize> = oracle::query_aabb(&tr, &q)
+                .into_iter()
+                .filter(|&i| near(tr.bounds[i].min, tr.bounds[i].max))
+                .collect();
+            prop_assert_eq!(tr.query_where(&q, near), want);
         }
     }
 
@@ -280,6 +318,76 @@ fn negative_zero_directions_hit() {
         );
         assert!(h.is_some());
     }
+}
+
+/// Adds a disc of `n` fan triangles about the origin in the plane y = 0,
+/// facing up, and when `both` the same triangles facing down; returns the
+/// first id.
+fn fan(s: &mut Scene, n: usize, both: bool) -> usize {
+    let first = s.polygon_count();
+    let rim = |k: usize| {
+        let a = std::f64::consts::TAU * k as f64 / n as f64;
+        v(a.cos(), 0.0, -a.sin())
+    };
+    for k in 0..n {
+        let (p, q) = (rim(k), rim(k + 1));
+        s.add_polygon(&[v(0.0, 0.0, 0.0), p, q], grey()).unwrap();
+        if both {
+            s.add_polygon(&[v(0.0, 0.0, 0.0), q, p], grey()).unwrap();
+        }
+    }
+    first
+}
+
+#[test]
+fn contacts_are_the_face_to_face_pairs_that_overlap() {
+    // A two-sided fan (each triangle's box holds the centre, so every
+    // pair's boxes overlap), a box standing on a floor, a quad half over
+    // the floor's edge and one beside it touching only along an edge.
+    let mut s = Scene::new();
+    let fan0 = fan(&mut s, 64, true);
+    let floor = s
+        .add_quad(v(2.0, 0.0, 2.0), v(0.0, 0.0, 4.0), v(4.0, 0.0, 0.0), grey())
+        .unwrap();
+    let sides = s
+        .add_box(v(3.0, 0.0, 3.0), v(4.0, 1.0, 4.0), grey())
+        .unwrap();
+    let half = s
+        .add_quad(v(5.5, 0.0, 5.5), v(1.0, 0.0, 0.0), v(0.0, 0.0, 1.0), grey())
+        .unwrap();
+    let beside = s
+        .add_quad(v(6.0, 0.0, 2.0), v(1.0, 0.0, 0.0), v(0.0, 0.0, 1.0), grey())
+        .unwrap();
+    let tr = Tracer::new(&s);
+    let eps = REL_EPS * tr.size;
+    let want = oracle::contacts(&s, eps);
+    for (i, w) in want.iter().enumerate() {
+        assert_eq!(tr.contacts(i), w.as_slice(), "polygon {i}");
+    }
+    // Each fan triangle lies on its twin only, not on its neighbours.
+    for k in 0..64 {
+        assert_eq!(tr.contacts(fan0 + 2 * k), &[fan0 + 2 * k + 1]);
+    }
+    let bottom = sides
+        .iter()
+        .copied()
+        .find(|&b| s.polygons[b].frame.n.y < -0.5)
+        .unwrap();
+    assert_eq!(tr.contacts(floor), &[bottom, half]);
+    assert!(tr.contacts(beside).is_empty());
+}
+
+#[test]
+fn contact_search_stops_when_cancelled() {
+    let mut s = Scene::new();
+    fan(&mut s, 16, true);
+    let control = Control::none();
+    control.cancel();
+    assert!(Tracer::build(&s, &control).is_err());
+    assert_eq!(
+        Tracer::build(&s, &Control::none()).unwrap().contacts(0),
+        &[1]
+    );
 }
 
 #[test]
