@@ -382,10 +382,10 @@ impl Tree {
             .filter_map(|c| region.intersection(c, self.eps))
             .collect();
         let mut covered: f64 = parts.iter().map(ConvexPolygon2::area).sum();
-        for (i, a) in parts.iter().enumerate() {
-            for b in &parts[i + 1..] {
-                covered -= a.intersection(b, self.eps).map_or(0.0, |x| x.area());
-            }
+        for (i, j) in overlapping_pairs(&parts, self.eps) {
+            covered -= parts[i]
+                .intersection(&parts[j], self.eps)
+                .map_or(0.0, |x| x.area());
         }
         let tiny = 1e-9 * area;
         if covered <= tiny {
@@ -558,4 +558,30 @@ fn on_boundary(region: &ConvexPolygon2, a: DVec2, b: DVec2, tol: f64) -> bool {
         };
         line.signed_distance(a).abs() <= tol && line.signed_distance(b).abs() <= tol
     })
+}
+
+/// The pairs `(i, j)`, `i < j`, of `parts` whose bounding boxes overlap
+/// (within `eps`), ascending: a sweep along x, so covers spread over a
+/// floor cost about their count, not its square. Only such pairs can
+/// intersect, and taking them in the order a loop over all pairs would
+/// leaves the sum they are subtracted from unchanged to the bit.
+fn overlapping_pairs(parts: &[ConvexPolygon2], eps: f64) -> Vec<(usize, usize)> {
+    let boxes: Vec<(DVec2, DVec2)> = parts.iter().map(ConvexPolygon2::bounds).collect();
+    let mut order: Vec<usize> = (0..parts.len()).collect();
+    order.sort_by(|&a, &b| boxes[a].0.x.total_cmp(&boxes[b].0.x).then(a.cmp(&b)));
+    let mut pairs = Vec::new();
+    for (k, &a) in order.iter().enumerate() {
+        let (alo, ahi) = boxes[a];
+        for &b in &order[k + 1..] {
+            let (blo, bhi) = boxes[b];
+            if blo.x > ahi.x + eps {
+                break;
+            }
+            if blo.y <= ahi.y + eps && alo.y <= bhi.y + eps {
+                pairs.push((a.min(b), a.max(b)));
+            }
+        }
+    }
+    pairs.sort_unstable();
+    pairs
 }
