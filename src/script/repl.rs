@@ -80,75 +80,157 @@ impl InputValidator {
         if input.trim_start().starts_with(':') {
             return Completeness::Complete;
         }
-        if open_brackets(input) {
-            return Completeness::Incomplete;
+        if open_brackets(input) || self.parses_incomplete(input) {
+            Completeness::Incomplete
+        } else {
+            Completeness::Complete
         }
-        match self.raw.compile(input) {
-            Err(e) if matches!(e.err_type(), rhai::ParseErrorType::UnexpectedEOF) => {
-                Completeness::Incomplete
-            }
-            _ => Completeness::Complete,
-        }
+    }
+
+    /// True when `input` parses to an unexpected end (`let x =`).
+    fn parses_incomplete(&self, input: &str) -> bool {
+        matches!(
+            self.raw.compile(input),
+            Err(e) if matches!(e.err_type(), rhai::ParseErrorType::UnexpectedEOF)
+        )
     }
 }
 
 /// True while a bracket, string or block comment is still open.
 fn open_brackets(input: &str) -> bool {
-    let mut depth: i64 = 0;
-    let mut chars = input.chars().peekable();
-    while let Some(c) = chars.next() {
-        match c {
-            '(' | '[' | '{' => depth += 1,
-            ')' | ']' | '}' => depth -= 1,
-            '"' | '`' => {
-                let mut closed = false;
-                while let Some(d) = chars.next() {
-                    if d == '\\' {
-                        chars.next();
-                    } else if d == c {
-                        closed = true;
-                        break;
-                    }
-                }
-                if !closed {
-                    return true;
-                }
-            }
-            '\'' => {
-                // A character literal: skip to its closing quote.
-                while let Some(d) = chars.next() {
-                    if d == '\\' {
-                        chars.next();
-                    } else if d == '\'' {
-                        break;
-                    }
-                }
-            }
-            '/' if chars.peek() == Some(&'/') => {
-                for d in chars.by_ref() {
-                    if d == '\n' {
-                        break;
-                    }
-                }
-            }
-            '/' if chars.peek() == Some(&'*') => {
-                chars.next();
-                let mut closed = false;
-                while let Some(d) = chars.next() {
-                    if d == '*' && chars.peek() == Some(&'/') {
-                        chars.next();
-                        closed = true;
-                        break;
-                    }
-                }
-                if !closed {
-                    return true;
-                }
-            }
-            _ => {}
+    let mut scan = BracketScan::default();
+    scan.feed(input);
+    scan.is_open()
+}
+
+/// Where [`BracketScan`] is in the text.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+enum ScanMode {
+    #[default]
+    Code,
+    /// In a string opened by this quote (`"` or a backtick).
+    String(char),
+    /// In a character literal.
+    Char,
+    LineComment,
+    BlockComment,
+}
+
+/// Bracket depth and open strings and comments, fed piece by piece, so
+/// that piped input costs a scan of each line once rather than of the whole
+/// pending text on every line.
+#[derive(Clone, Debug, Default)]
+struct BracketScan {
+    depth: i64,
+    mode: ScanMode,
+    /// The last character was a backslash inside a string or literal.
+    escape: bool,
+    /// The last character was `/` in code, or `*` in a block comment.
+    pending: bool,
+}
+
+impl BracketScan {
+    fn feed(&mut self, text: &str) {
+        for c in text.chars() {
+            self.step(c);
         }
     }
-    depth > 0
+
+    fn step(&mut self, c: char) {
+        match self.mode {
+            ScanMode::Code => {
+                if std::mem::take(&mut self.pending) {
+                    match c {
+                        '/' => return self.mode = ScanMode::LineComment,
+                        '*' => return self.mode = ScanMode::BlockComment,
+                        _ => {}
+                    }
+                }
+                match c {
+                    '(' | '[' | '{' => self.depth += 1,
+                    ')' | ']' | '}' => self.depth -= 1,
+                    '"' | '`' => self.mode = ScanMode::String(c),
+                    '\'' => self.mode = ScanMode::Char,
+                    '/' => self.pending = true,
+                    _ => {}
+                }
+            }
+            ScanMode::String(q) => self.in_literal(c, q),
+            ScanMode::Char => self.in_literal(c, '\''),
+            ScanMode::LineComment => {
+                if c == '\n' {
+                    self.mode = ScanMode::Code;
+                }
+            }
+            ScanMode::BlockComment => {
+                if std::mem::take(&mut self.pending) && c == '/' {
+                    self.mode = ScanMode::Code;
+                } else if c == '*' {
+                    self.pending = true;
+                }
+            }
+        }
+    }
+
+    fn in_literal(&mut self, c: char, close: char) {
+        if std::mem::take(&mut self.escape) {
+            return;
+        }
+        if c == '\\' {
+            self.escape = true;
+        } else if c == close {
+            self.mode = ScanMode::Code;
+        }
+    }
+
+    /// True while a bracket, a string or a block comment is open (an
+    /// unclosed character literal or line comment does not hold input).
+    fn is_open(&self) -> bool {
+        self.depth > 0 || matches!(self.mode, ScanMode::String(_) | ScanMode::BlockComment)
+    }
+}
+
+/// Gathers piped lines into complete inputs. Brackets are scanned
+/// incrementally, and the parse that tells `let x =` from `let x = 1;`
+/// runs only with every bracket closed: a function of 20,000 lines is
+/// parsed once, not 20,000 times. (Text with its brackets closed that still
+/// parses incomplete is a chain of operators, which the parser's depth
+/// limit keeps to a few dozen lines.)
+#[derive(Default)]
+struct PlainReader {
+    validator: InputValidator,
+    pending: String,
+    scan: BracketScan,
+    /// Parses run (for tests).
+    parses: usize,
+}
+
+impl PlainReader {
+    /// Adds a line; returns the gathered input once it is complete.
+    fn push_line(&mut self, line: &str) -> Option<String> {
+        self.pending.push_str(line);
+        self.pending.push('\n');
+        self.scan.feed(line);
+        self.scan.step('\n');
+        let command = self.pending.trim_start().starts_with(':');
+        if !command {
+            if self.scan.is_open() {
+                return None;
+            }
+            self.parses += 1;
+            if self.validator.parses_incomplete(&self.pending) {
+                return None;
+            }
+        }
+        self.scan = BracketScan::default();
+        Some(std::mem::take(&mut self.pending))
+    }
+
+    /// What is left at the end of the input, if anything.
+    fn finish(&mut self) -> Option<String> {
+        let rest = std::mem::take(&mut self.pending);
+        (!rest.trim().is_empty()).then_some(rest)
+    }
 }
 
 /// The names completion offers; shared between the session and the editor.
@@ -589,22 +671,16 @@ pub fn run(ctx: ScriptContext) -> std::io::Result<()> {
 /// The REPL without a terminal: lines are gathered until the input is
 /// complete, then evaluated; output as in the interactive REPL.
 pub fn run_plain(session: &mut Session, input: impl BufRead) -> std::io::Result<()> {
-    let validator = InputValidator::default();
-    let mut pending = String::new();
+    let mut reader = PlainReader::default();
     for line in input.lines() {
-        let line = line?;
-        pending.push_str(&line);
-        pending.push('\n');
-        if validator.check(&pending) == Completeness::Incomplete {
-            continue;
-        }
-        let text = std::mem::take(&mut pending);
-        if !show(&session.eval(&text)) {
+        if let Some(text) = reader.push_line(&line?)
+            && !show(&session.eval(&text))
+        {
             return Ok(());
         }
     }
-    if !pending.trim().is_empty() {
-        show(&session.eval(&pending));
+    if let Some(rest) = reader.finish() {
+        show(&session.eval(&rest));
     }
     Ok(())
 }
@@ -715,6 +791,41 @@ mod tests {
         let input = "fn f(x) {\n  x * 3\n}\nlet y = f(2);\n";
         run_plain(&mut s, input.as_bytes()).unwrap();
         assert_eq!(s.eval("y"), Outcome::Value("6".into()));
+    }
+
+    #[test]
+    fn piped_input_is_parsed_a_linear_amount() {
+        // A function of 20,000 lines is parsed once, when its brace closes.
+        let mut r = PlainReader::default();
+        assert_eq!(r.push_line("fn long(x) {"), None);
+        for k in 0..20_000 {
+            assert_eq!(r.push_line(&format!("  let v{k} = x + {k}; // ({{[")), None);
+        }
+        let text = r.push_line("}").expect("complete at the closing brace");
+        assert!(text.starts_with("fn long(x) {\n") && text.ends_with("}\n"));
+        assert_eq!(r.parses, 1);
+        // Lines of `1 +` keep every bracket closed and are parsed each.
+        let mut r = PlainReader::default();
+        for _ in 0..50 {
+            assert_eq!(r.push_line("1 +"), None);
+        }
+        let text = r.push_line("1;").expect("complete");
+        assert_eq!(text.matches("1 +").count(), 50);
+        assert_eq!(r.parses, 51);
+        // Strings and comments spanning lines hold the input; commands
+        // and complete lines pass at once.
+        let mut r = PlainReader::default();
+        assert_eq!(r.push_line("let s = `a {"), None);
+        assert_eq!(r.push_line("b`; /* ("), None);
+        assert_eq!(
+            r.push_line(") */"),
+            Some("let s = `a {\nb`; /* (\n) */\n".into())
+        );
+        assert_eq!(r.push_line(":help"), Some(":help\n".into()));
+        assert_eq!(r.push_line("let x ="), None);
+        assert_eq!(r.push_line("5;"), Some("let x =\n5;\n".into()));
+        assert_eq!(r.push_line("'('"), Some("'('\n".into()));
+        assert_eq!(r.finish(), None);
     }
 
     #[test]
