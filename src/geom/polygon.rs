@@ -218,16 +218,18 @@ impl ConvexPolygon2 {
     }
 
     /// True when the interiors of this polygon and `other` (both convex,
-    /// counter-clockwise) overlap by more than `eps` across: false when an
+    /// either orientation) overlap by more than `eps` across: false when an
     /// edge line of either has the other within `eps` on its outer side.
     /// Cheaper than [`Self::intersection`] (no clipping, no allocation), for
     /// searches that test many pairs to keep a few.
     pub fn interiors_overlap(&self, other: &ConvexPolygon2, eps: f64) -> bool {
         fn separates(a: &[DVec2], b: &[DVec2], eps: f64) -> bool {
+            // Inside is on the left of a counter-clockwise ring's edges.
+            let side = signed_area(a).signum();
             let k = a.len();
             (0..k).any(|i| {
                 Line2::through(a[i], a[(i + 1) % k])
-                    .is_some_and(|line| b.iter().all(|&p| line.signed_distance(p) <= eps))
+                    .is_some_and(|line| b.iter().all(|&p| side * line.signed_distance(p) <= eps))
             })
         }
         self.points.len() >= 3

@@ -219,7 +219,8 @@ pub enum SceneError {
     #[error(
         "more than {limit} {what} among coincident polygons in one plane \
          (polygons {a} and {b} among them); a model of surfaces has few: \
-         remove the duplicated faces"
+         remove the duplicated faces, or split a fan of thousands of thin \
+         triangles around one vertex"
     )]
     TooManyCoincident {
         /// What ran over: "overlapping pairs" or "pair tests".
@@ -385,6 +386,7 @@ impl Scene {
             max_clipped: COINCIDENT_PAIRS_BASE
                 .saturating_add(COINCIDENT_PAIRS_PER_POLYGON.saturating_mul(self.polygons.len())),
             pairs: Vec::new(),
+            flat: vec![ConvexPolygon2::new(Vec::new()); self.polygons.len()],
         };
         for group in order.chunk_by(|&a, &b| keys[a] == keys[b]) {
             if group.len() < 2 {
@@ -401,6 +403,16 @@ impl Scene {
                 (0, 1)
             };
             search.axes = axes;
+            let frame = &self.polygons[group[0]].frame;
+            for &i in group {
+                search.flat[i] = ConvexPolygon2::new(
+                    self.polygons[i]
+                        .vertices
+                        .iter()
+                        .map(|&v| frame.to_local(v))
+                        .collect(),
+                );
+            }
             let grid = PlaneGrid::new(group, &boxes, axes);
             for cell in 0..grid.cells() {
                 let members = grid.members(cell);
@@ -503,7 +515,7 @@ impl Scene {
     /// onto `a`'s plane); 0 for an id out of range.
     pub fn coincident_overlap_area(&self, a: PolygonId, b: PolygonId) -> f64 {
         match (self.polygons.get(a), self.polygons.get(b)) {
-            (Some(pa), Some(pb)) => overlap_area(pa, pb, 1e-9 * self.size()),
+            (Some(pa), Some(pb)) => overlap_area(pa, ring_in(pa, pb), 1e-9 * self.size()),
             _ => 0.0,
         }
     }
@@ -585,6 +597,10 @@ struct PairSearch<'a> {
     max_tests: usize,
     max_clipped: usize,
     pairs: Vec<(PolygonId, PolygonId)>,
+    /// Per polygon of the plane being searched, its outline in the frame of
+    /// the plane's first polygon: the separating-axis test's input, made
+    /// once per polygon rather than once per pair.
+    flat: Vec<ConvexPolygon2>,
 }
 
 impl PairSearch<'_> {
@@ -620,12 +636,17 @@ impl PairSearch<'_> {
         {
             return Ok(());
         }
+        // Boxes overlap for most pairs of a fan's triangles, which all
+        // hold its centre; their interiors do not.
+        if !self.flat[i].interiors_overlap(&self.flat[j], self.eps) {
+            return Ok(());
+        }
         self.clipped += 1;
         if self.clipped > self.max_clipped {
             return Err(too_many("overlapping pairs", self.max_clipped));
         }
         let (a, b) = (&self.scene.polygons[i], &self.scene.polygons[j]);
-        if overlap_area(a, b, self.eps) > 1e-6 * a.area.min(b.area) {
+        if overlap_area(a, ring_in(a, b), self.eps) > 1e-6 * a.area.min(b.area) {
             self.pairs.push((i.min(j), i.max(j)));
         }
         Ok(())
@@ -742,11 +763,15 @@ impl PlaneGrid {
     }
 }
 
-/// The area of `b`'s overlap with `a` in `a`'s plane (b projected onto
-/// it; both convex and facing the same way).
-fn overlap_area(a: &Polygon, b: &Polygon, eps: f64) -> f64 {
-    let ring: Vec<_> = b.vertices.iter().map(|&v| a.frame.to_local(v)).collect();
-    let mut clipped = Some(ConvexPolygon2::new(ring));
+/// `b`'s vertices in `a`'s frame (projected onto its plane).
+fn ring_in(a: &Polygon, b: &Polygon) -> ConvexPolygon2 {
+    ConvexPolygon2::new(b.vertices.iter().map(|&v| a.frame.to_local(v)).collect())
+}
+
+/// The area of `ring` (convex, in `a`'s frame, facing the same way) inside
+/// `a`.
+fn overlap_area(a: &Polygon, ring: ConvexPolygon2, eps: f64) -> f64 {
+    let mut clipped = Some(ring);
     let pts = &a.outline.points;
     for k in 0..pts.len() {
         let (Some(c), Some(line)) = (

@@ -514,3 +514,43 @@ fn a_pile_of_coincident_copies_is_refused_not_an_out_of_memory() {
     assert!(tiles.polygons.iter().all(|t| t.normal().y > 0.99));
     assert!(tiles.coincident_overlaps().unwrap().is_empty());
 }
+
+/// A disc of 3,000 fan triangles (a cylinder's cap): every triangle's box
+/// holds the centre, so every pair's boxes overlap, but no two interiors
+/// do. Not one coincident pair, and no note telling the user to remove
+/// duplicated faces (the search clipped every pair of boxes and ran over
+/// its budget of 148,000 before it tested the interiors first). A second
+/// disc laid on part of it does overlap.
+#[test]
+fn a_fan_of_thin_triangles_is_not_a_pile_of_coincident_copies() {
+    let n = 3_000;
+    let mut obj = String::from("v 0 0 0\n");
+    for k in 0..n {
+        let a = std::f64::consts::TAU * k as f64 / n as f64;
+        obj.push_str(&format!("v {} 0 {}\n", a.cos(), -a.sin()));
+    }
+    for k in 0..n {
+        obj.push_str(&format!("f 1 {} {}\n", 2 + k, 2 + (k + 1) % n));
+    }
+    let scene = penumbra::scene::obj::load_obj_from_str(&obj, None, "fan.obj").unwrap();
+    assert_eq!(scene.polygons.len(), n);
+    assert!(scene.coincident_overlaps().unwrap().is_empty());
+    assert!(scene.diagnostics.is_empty(), "{:?}", scene.diagnostics);
+
+    let mut covered = scene.clone();
+    let cover = covered
+        .add_polygon(
+            &[
+                DVec3::new(0.1, 0.0, 0.1),
+                DVec3::new(0.3, 0.0, 0.1),
+                DVec3::new(0.3, 0.0, -0.1),
+            ],
+            grey(0.5),
+        )
+        .unwrap()[0];
+    let pairs = covered.coincident_overlaps().unwrap();
+    assert!(
+        !pairs.is_empty() && pairs.iter().all(|&(_, b)| b == cover),
+        "{pairs:?}"
+    );
+}
