@@ -1,5 +1,5 @@
 //! Geometry kernels must never panic on arbitrary input: convex polygon
-//! split, clip, intersection and segment clipping against any line (including NaN,
+//! split, clip, intersection, overlap test and segment clipping against any line (including NaN,
 //! infinite, huge and degenerate coordinates, and point sets that are not
 //! convex at all), and the constrained Delaunay mesh builder of the local
 //! pass on arbitrary constraint segments and points.

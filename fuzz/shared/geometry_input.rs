@@ -9,7 +9,8 @@ use penumbra::geom::{ConvexPolygon2, DVec2, Line2};
 use penumbra::local::{EdgeClass, MeshConstraint, MeshOptions, build_mesh};
 
 /// Splits and clips a polygon by a line, clips a segment, intersects the
-/// polygon and a square both ways, and meshes the square and the polygon
+/// polygon and a square both ways (clipped, and by the separating-axis
+/// overlap test), and meshes the square and the polygon
 /// with the constraint segments, all from `data`.
 /// Must never panic (errors are fine).
 pub fn exercise(data: &[u8]) {
@@ -57,6 +58,8 @@ pub fn exercise(data: &[u8]) {
     ]);
     let _ = poly.intersection(&square, 1e-9).map(|p| p.area());
     let _ = square.intersection(&poly, 1e-9).map(|p| p.area());
+    let _ = poly.interiors_overlap(&square, 1e-9);
+    let _ = square.interiors_overlap(&poly, 1e-9);
     let _ = build_mesh(&square, &constraints, &[a, b], &options);
     let _ = build_mesh(&poly, &constraints, &[], &options);
 }
