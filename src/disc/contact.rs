@@ -28,8 +28,8 @@ pub const HUG_RATIO: f64 = 0.02;
 const PARALLEL: f64 = 1e-9;
 
 /// The D0 segments on receiver `a`: for every polygon `b` whose box
-/// overlaps `a`'s and reaches its front, the section of `b` by `a`'s plane
-/// clipped to `a`, when `b` reaches `a`'s front side. Segments on `a`'s
+/// overlaps `a`'s and crosses its plane to the front, the section of `b` by
+/// `a`'s plane clipped to `a`, when `b` reaches `a`'s front side. Segments on `a`'s
 /// boundary are removed later by the clean-up. Also the footprints of the
 /// polygons that may hug `a` (`huggers`, from [`huggers`]; see
 /// [`footprint_on`]).
@@ -44,11 +44,14 @@ pub(crate) fn contacts_on(
     let pa = &scene.polygons[a];
     let (n, o) = (pa.frame.n, pa.frame.origin);
     // Only a box with a corner in front of the plane and one on or behind
-    // it can hold a polygon crossing to the front: the triangles of a fan
-    // lying in the plane are never visited.
+    // it can hold a polygon crossing to the front. The tree's boxes are
+    // enlarged far beyond `eps`, so this prunes subtrees away from the
+    // plane, while the triangles of a fan lying in it are dropped one by
+    // one, on their own boxes. The bounds are loose by a factor of two
+    // against rounding: `contacts_from` tests each candidate exactly.
     let mut candidates = tracer.query_where(&pa.bounds(), |min, max| {
         let (lo, hi) = box_heights(min, max, n, o);
-        lo <= eps && hi > eps
+        lo <= 2.0 * eps && hi > 0.5 * eps
     });
     candidates.extend_from_slice(huggers);
     candidates.sort_unstable();
@@ -93,9 +96,10 @@ fn contacts_from(
 pub(crate) fn hugged_by(scene: &Scene, tracer: &Tracer, b: PolygonId, eps: f64) -> Vec<PolygonId> {
     let pb = &scene.polygons[b];
     let bounds = pb.bounds();
-    // A part per mille more than the ratio, for planes parallel only to
-    // within `PARALLEL`.
-    let reach = 1.001 * HUG_RATIO * bounds.diagonal() + eps;
+    // Planes parallel only to within `PARALLEL` (an angle up to
+    // √(2·PARALLEL)) may lift `b`'s far side by that angle times its size
+    // above the gap `footprint_on` measures at its lowest vertex.
+    let reach = 1.001 * (HUG_RATIO + (2.0 * PARALLEL).sqrt()) * bounds.diagonal() + eps;
     let pad = DVec3::splat(reach);
     let hug_box = Aabb {
         min: bounds.min - pad,
@@ -105,7 +109,9 @@ pub(crate) fn hugged_by(scene: &Scene, tracer: &Tracer, b: PolygonId, eps: f64) 
     let mut out = tracer.query_where(&hug_box, |min, max| {
         let (lo, hi) = box_heights(min, max, n, o);
         let within = lo <= reach && hi >= -reach;
-        let in_plane = lo >= -eps && hi <= eps;
+        // Polygons in b's own plane (the other triangles of a fan) cannot
+        // be hugged, and listing them would cost a list per pair.
+        let in_plane = lo >= -0.5 * eps && hi <= 0.5 * eps;
         within && !in_plane
     });
     out.retain(|&a| a != b && 1.0 - n.dot(scene.polygons[a].frame.n).abs() <= PARALLEL);
@@ -248,6 +254,28 @@ mod tests {
         .unwrap();
         s.add_quad(v(0.0, 5.0, 0.0), v(0.0, 0.0, 1.0), v(1.0, 0.0, 0.0), grey)
             .unwrap();
+        // A plate parallel only to within `PARALLEL` (slope 4e-5), its low
+        // side just within the hug ratio of a small receiver that lies
+        // under its high side: the far side is lifted past the plain ratio.
+        s.add_quad(
+            v(10.95, 3.0, 1.0),
+            v(0.1, 0.0, 0.0),
+            v(0.0, 0.0, -1.0),
+            grey,
+        )
+        .unwrap();
+        let diag = (1.0f64 + 0.36 + 1.6e-9).sqrt();
+        let y0 = 3.0 + HUG_RATIO * diag * (1.0 - 1e-6);
+        s.add_polygon(
+            &[
+                v(10.0, y0, 0.8),
+                v(11.0, y0 + 4e-5, 0.8),
+                v(11.0, y0 + 4e-5, 0.2),
+                v(10.0, y0, 0.2),
+            ],
+            grey,
+        )
+        .unwrap();
         let tracer = Tracer::new(&s);
         let eps = 1e-9 * s.size();
         let n = s.polygon_count();
@@ -278,7 +306,8 @@ mod tests {
             total += want.len();
         }
         // The ground's box footprints and rugs, the tops' plates at 1 %,
-        // the wall's line: the test is not vacuous.
-        assert!(total >= 6 * 4 + 6 * 4 + 3 * 4, "{total}");
+        // the wall's line, the tilted plate's three edges over the small
+        // receiver: the test is not vacuous.
+        assert!(total >= 6 * 4 + 6 * 4 + 3 * 4 + 3, "{total}");
     }
 }

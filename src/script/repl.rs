@@ -193,14 +193,18 @@ impl BracketScan {
 /// Gathers piped lines into complete inputs. Brackets are scanned
 /// incrementally, and the parse that tells `let x =` from `let x = 1;`
 /// runs only with every bracket closed: a function of 20,000 lines is
-/// parsed once, not 20,000 times. (Text with its brackets closed that still
-/// parses incomplete is a chain of operators, which the parser's depth
-/// limit keeps to a few dozen lines.)
+/// parsed once, not 20,000 times. After an incomplete parse, blank and
+/// comment lines cannot complete the text and are not parsed again for
+/// (`let x =` then a thousand blank lines). Each further line of a chain of
+/// operators is parsed, but the parser's depth limit ends such chains
+/// within a few dozen lines.
 #[derive(Default)]
 struct PlainReader {
     validator: InputValidator,
     pending: String,
     scan: BracketScan,
+    /// The last parse of the pending text found it incomplete.
+    incomplete: bool,
     /// Parses run (for tests).
     parses: usize,
 }
@@ -217,12 +221,21 @@ impl PlainReader {
             if self.scan.is_open() {
                 return None;
             }
+            let filler = {
+                let t = line.trim_start();
+                t.is_empty() || t.starts_with("//")
+            };
+            if self.incomplete && filler {
+                return None;
+            }
             self.parses += 1;
-            if self.validator.parses_incomplete(&self.pending) {
+            self.incomplete = self.validator.parses_incomplete(&self.pending);
+            if self.incomplete {
                 return None;
             }
         }
         self.scan = BracketScan::default();
+        self.incomplete = false;
         Some(std::mem::take(&mut self.pending))
     }
 
@@ -823,7 +836,14 @@ mod tests {
         );
         assert_eq!(r.push_line(":help"), Some(":help\n".into()));
         assert_eq!(r.push_line("let x ="), None);
-        assert_eq!(r.push_line("5;"), Some("let x =\n5;\n".into()));
+        let before = r.parses;
+        for _ in 0..1_000 {
+            assert_eq!(r.push_line(""), None);
+            assert_eq!(r.push_line("  // a comment"), None);
+        }
+        assert_eq!(r.parses, before, "blank and comment lines parsed again");
+        let text = r.push_line("5;").expect("complete");
+        assert!(text.starts_with("let x =\n\n  // a comment\n") && text.ends_with("\n5;\n"));
         assert_eq!(r.push_line("'('"), Some("'('\n".into()));
         assert_eq!(r.finish(), None);
     }

@@ -114,8 +114,7 @@ pub struct Tracer {
     /// Per polygon id: range of its vertices in `verts`.
     vert_ranges: Vec<(u32, u32)>,
     verts: Vec<DVec3>,
-    /// Per polygon id: the polygons lying in its plane facing the other way
-    /// with an overlapping box, i.e. that may lie face to face on it (see
+    /// Per polygon id: the polygons lying face to face on it (see
     /// [`Tracer::contacts`]).
     contacts: Vec<Vec<PolygonId>>,
     /// Scene size (bounding-box diagonal) for relative epsilons.
@@ -264,10 +263,10 @@ impl Tracer {
         out
     }
 
-    /// The polygons that may lie face to face on polygon `id`: in its plane
-    /// (within the tracer's tolerance), facing the other way, their boxes
-    /// overlapping; ascending. Where one does overlap it (a box's bottom on
-    /// the floor) each sees nothing through the other.
+    /// The polygons lying face to face on polygon `id`: in its plane
+    /// (within the tracer's tolerance), facing the other way, their
+    /// interiors overlapping its own; ascending. Where one does (a box's
+    /// bottom on the floor) each sees nothing through the other.
     pub fn contacts(&self, id: PolygonId) -> &[PolygonId] {
         self.contacts.get(id).map_or(&[], |c| c.as_slice())
     }
