@@ -261,7 +261,15 @@ pub struct Scene {
     /// Set by [`Scene::mark_edited`]: the scene may hold new coincident
     /// pairs to stack before it is solved.
     stack_pending: bool,
+    /// The outcome of the last search [`Scene::stack_coincident`] made, and
+    /// the fingerprint ([`Scene::geometry_print`]) of the geometry it
+    /// searched: loading, stacking, a stage's warning and `stats` would
+    /// otherwise each search a 20,000-triangle fan again (5 s a time).
+    coincident_memo: Option<(u64, CoincidentFound)>,
 }
+
+/// What a coincident search gives ([`Scene::coincident_overlaps`]).
+pub type CoincidentFound = Result<Vec<(PolygonId, PolygonId)>, SceneError>;
 
 /// How far (times the scene size) [`Scene::stack_coincident`] lifts a
 /// polygon off the one it covers: a thousand times the tracer's ray
@@ -357,7 +365,46 @@ impl Scene {
     /// pair, and past the budgets of [`COINCIDENT_PAIRS_PER_POLYGON`] and
     /// [`COINCIDENT_TESTS_PER_POLYGON`] the search fails with
     /// [`SceneError::TooManyCoincident`].
-    pub fn coincident_overlaps(&self) -> Result<Vec<(PolygonId, PolygonId)>, SceneError> {
+    ///
+    /// The outcome of the last search [`Scene::stack_coincident`] made is
+    /// kept; a call on the same geometry returns it without searching.
+    pub fn coincident_overlaps(&self) -> CoincidentFound {
+        if let Some((print, found)) = &self.coincident_memo
+            && *print == self.geometry_print()
+        {
+            return found.clone();
+        }
+        self.search_coincident()
+    }
+
+    /// A 64-bit hash of every polygon's vertices, frame, outline and area:
+    /// what the coincident search reads. Polygons are public fields, so a
+    /// kept search result is checked against it rather than against an
+    /// edit flag that a direct change would not set.
+    fn geometry_print(&self) -> u64 {
+        use std::hash::Hasher;
+        let mut h = std::hash::DefaultHasher::new();
+        h.write_usize(self.polygons.len());
+        for p in &self.polygons {
+            h.write_usize(p.vertices.len());
+            let f = &p.frame;
+            for v in p.vertices.iter().chain([&f.origin, &f.u, &f.v, &f.n]) {
+                for x in v.to_array() {
+                    h.write_u64(x.to_bits());
+                }
+            }
+            h.write_usize(p.outline.points.len());
+            for q in &p.outline.points {
+                h.write_u64(q.x.to_bits());
+                h.write_u64(q.y.to_bits());
+            }
+            h.write_u64(p.area.to_bits());
+        }
+        h.finish()
+    }
+
+    /// [`Scene::coincident_overlaps`] without the kept result.
+    fn search_coincident(&self) -> CoincidentFound {
         let size = self.size();
         let key = |i: PolygonId| {
             let p = &self.polygons[i];
@@ -465,14 +512,26 @@ impl Scene {
         let mut seen: std::collections::HashSet<(PolygonId, PolygonId)> =
             self.stacked.iter().copied().collect();
         for _ in 0..MAX_STACK_ROUNDS {
-            let pairs = match self.coincident_overlaps() {
-                Ok(pairs) if pairs.is_empty() => break,
+            let print = self.geometry_print();
+            // A search already made of this geometry gave its note then.
+            let (known, found) = match &self.coincident_memo {
+                Some((p, found)) if *p == print => (true, found.clone()),
+                _ => (false, self.search_coincident()),
+            };
+            let pairs = match found {
+                Ok(pairs) if pairs.is_empty() => {
+                    self.coincident_memo = Some((print, Ok(pairs)));
+                    break;
+                }
                 Ok(pairs) => pairs,
                 Err(e) => {
-                    self.diagnostics.push(Diagnostic {
-                        location: "coincident polygons".into(),
-                        message: format!("not stacked: {e}"),
-                    });
+                    if !known {
+                        self.diagnostics.push(Diagnostic {
+                            location: "coincident polygons".into(),
+                            message: format!("not stacked: {e}"),
+                        });
+                    }
+                    self.coincident_memo = Some((print, Err(e)));
                     break;
                 }
             };

@@ -506,7 +506,7 @@ fn register_scene(engine: &mut Engine, ctx: &ScriptContext) {
                 .collect())
         });
     FuncRegistration::new("stats")
-        .with_comments(["/// `#{ polygons, emitters, area, size, diagnostics, coincident_pairs }` of a scene (`coincident_pairs` counts the pairs `s.coincident_pairs()` lists)."])
+        .with_comments(["/// `#{ polygons, emitters, area, size, diagnostics, coincident_pairs }` of a scene (`coincident_pairs` counts the pairs `s.coincident_pairs()` lists, and is `()` when that search runs over its budget: thousands of polygons piled in one plane, or a fan of some 20,000 triangles around one vertex; `s.coincident_pairs()` then fails saying so)."])
         .with_params_info(["Map"])
         .register_into_engine(engine, |s: &mut SceneHandle| -> RhaiResult<Map> {
             let sc = s.snapshot();
@@ -528,13 +528,11 @@ fn register_scene(engine: &mut Engine, ctx: &ScriptContext) {
                 "diagnostics".into(),
                 Dynamic::from_int(sc.diagnostics.len() as i64),
             );
+            // A search over its budget leaves the count unknown, not the
+            // other figures: `coincident_pairs()` is the call that says why.
             m.insert(
                 "coincident_pairs".into(),
-                Dynamic::from_int(
-                    coincident_pairs(&sc)
-                        .map_err(|e| scene_err("stats", e))?
-                        .len() as i64,
-                ),
+                coincident_pairs(&sc).map_or(Dynamic::UNIT, |p| Dynamic::from_int(p.len() as i64)),
             );
             Ok(m)
         });

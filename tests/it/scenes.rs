@@ -496,6 +496,17 @@ fn a_pile_of_coincident_copies_is_refused_not_an_out_of_memory() {
         "{:?}",
         scene.diagnostics.first()
     );
+    // A stage stacks the loaded scene again: the kept outcome answers,
+    // and the note is not given twice.
+    let mut staged = scene.clone();
+    let notes = staged.diagnostics.len();
+    staged.mark_edited();
+    assert_eq!(staged.stack_coincident(), 0);
+    assert_eq!(staged.diagnostics.len(), notes);
+    assert_eq!(
+        staged.coincident_overlaps().unwrap_err().to_string(),
+        e.to_string()
+    );
 
     let mut tiles = Scene::new();
     for i in 0..200 {
@@ -553,4 +564,50 @@ fn a_fan_of_thin_triangles_is_not_a_pile_of_coincident_copies() {
         !pairs.is_empty() && pairs.iter().all(|&(_, b)| b == cover),
         "{pairs:?}"
     );
+}
+
+/// The outcome of the coincident search that stacking last made is kept,
+/// so loading, stacking, a stage's warning and `stats` search once; but
+/// polygons are public, so a change made to them directly, with no edit
+/// flag set, must still be searched.
+#[test]
+fn a_kept_coincident_search_is_dropped_when_the_geometry_changes() {
+    let mut s = Scene::new();
+    let floor = s
+        .add_quad(
+            DVec3::ZERO,
+            DVec3::new(0.0, 0.0, 2.0),
+            DVec3::new(2.0, 0.0, 0.0),
+            grey(0.5),
+        )
+        .unwrap();
+    let rug = s
+        .add_quad(
+            DVec3::new(0.5, 0.0, 0.5),
+            DVec3::new(0.0, 0.0, 1.0),
+            DVec3::new(1.0, 0.0, 0.0),
+            grey(0.5),
+        )
+        .unwrap();
+    assert_eq!(s.coincident_overlaps().unwrap(), vec![(floor, rug)]);
+    assert_eq!(s.stack_coincident(), 1);
+    assert!(s.coincident_overlaps().unwrap().is_empty());
+
+    // Put the rug back on the floor by hand: the pair is found again.
+    s.polygons[rug] = {
+        let mut again = s.clone();
+        again
+            .add_quad(
+                DVec3::new(0.5, 0.0, 0.5),
+                DVec3::new(0.0, 0.0, 1.0),
+                DVec3::new(1.0, 0.0, 0.0),
+                grey(0.5),
+            )
+            .unwrap();
+        again.polygons.pop().unwrap()
+    };
+    assert_eq!(s.coincident_overlaps().unwrap(), vec![(floor, rug)]);
+    // Stacked again (the pair was recorded once), it is clear again.
+    assert_eq!(s.stack_coincident(), 0);
+    assert!(s.coincident_overlaps().unwrap().is_empty());
 }

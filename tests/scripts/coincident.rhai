@@ -62,3 +62,17 @@ copy.add_quad([10, 0, 10], [0, 0, 1], [1, 0, 0], grey);
 copy.add_scene(room);
 let cp = copy.coincident_pairs();
 t::assert_eq([cp[0].a, cp[0].b, cp[1].a, cp[1].b], [r[0] + 1, rug + 1, r[0] + 1, rug2 + 1], "copied pairs");
+
+// 600 copies of one quad are 179,700 pairs, past the search's budget of
+// 100,000 + 16 per polygon: the count in `stats` is unknown, `()`, and the
+// other figures are still given; `coincident_pairs()` says why.
+let pile = scene();
+for k in 0..600 {
+    pile.add_quad([0, 0, 0], [0, 0, 1], [1, 0, 0], grey);
+}
+let st = pile.stats();
+t::assert_eq(st.coincident_pairs, (), "count unknown");
+t::assert_eq(st.polygons, 600, "polygons still counted");
+let why = "";
+try { pile.coincident_pairs(); } catch (e) { why = e; }
+t::assert_true(why.contains("overlapping pairs among coincident polygons"), why);
