@@ -407,14 +407,31 @@ impl LocalSolution {
     /// triangles with the interpolant at their corners (linear RGB).
     /// Returns world positions, colours and triangles; vertices are not
     /// shared between elements (so D0 jumps stay sharp).
-    pub fn display_mesh(&self, subdivisions: usize) -> (Vec<DVec3>, Vec<Spectrum>, Vec<[u32; 3]>) {
+    pub fn display_mesh(&self, subdivisions: usize) -> DisplayMeshParts {
+        match self.display_mesh_with(subdivisions, &Control::none()) {
+            Ok(mesh) => mesh,
+            Err(Cancelled) => unreachable!("a control that is never cancelled"),
+        }
+    }
+
+    /// [`LocalSolution::display_mesh`], checking `control` at every polygon
+    /// and every 4,096 elements: 16 Mi display triangles take seconds.
+    pub fn display_mesh_with(
+        &self,
+        subdivisions: usize,
+        control: &Control,
+    ) -> Result<DisplayMeshParts, Cancelled> {
         let k = subdivisions.max(1);
         let mut pos = Vec::new();
         let mut col = Vec::new();
         let mut tris = Vec::new();
         for (id, s) in self.polygons.iter().enumerate() {
+            control.check()?;
             let f = self.frames[id];
             for t in 0..s.mesh.len() {
+                if t % 4096 == 4095 {
+                    control.check()?;
+                }
                 let p = s.mesh.triangle_points(t);
                 let base = pos.len() as u32;
                 // Lattice points (i, j) with i + j ≤ k.
@@ -439,9 +456,13 @@ impl LocalSolution {
                 }
             }
         }
-        (pos, col, tris)
+        Ok((pos, col, tris))
     }
 }
+
+/// World positions, colours (linear RGB) and triangles of a display mesh
+/// ([`LocalSolution::display_mesh`]).
+pub type DisplayMeshParts = (Vec<DVec3>, Vec<Spectrum>, Vec<[u32; 3]>);
 
 /// Options of [`solve`].
 #[derive(Clone, Debug, Default, PartialEq)]

@@ -3,6 +3,7 @@
 //! renamed over the target only once everything was written and synced, so a
 //! failed or interrupted write never leaves a partial file behind.
 
+use crate::control::{Cancelled, Control};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -34,10 +35,32 @@ fn temp_path(path: &Path) -> PathBuf {
 /// Writes `bytes` to `path` atomically (temporary file, sync, rename). On
 /// any error the temporary file is removed and the target is untouched.
 pub(crate) fn atomic_write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    atomic_write_with(path, bytes, &Control::none())
+}
+
+/// Bytes written between two checks of the control in [`atomic_write_with`].
+const WRITE_CHUNK: usize = 8 << 20;
+
+/// [`atomic_write`], checking `control` every [`WRITE_CHUNK`] bytes: an
+/// export of hundreds of megabytes stops with an `Interrupted` error and
+/// leaves no file behind.
+pub(crate) fn atomic_write_with(
+    path: &Path,
+    bytes: &[u8],
+    control: &Control,
+) -> std::io::Result<()> {
     let tmp = temp_path(path);
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
+        for chunk in bytes.chunks(WRITE_CHUNK) {
+            if control.is_cancelled() {
+                return Err(std::io::Error::new(
+                    std::io::ErrorKind::Interrupted,
+                    Cancelled,
+                ));
+            }
+            f.write_all(chunk)?;
+        }
         f.sync_all()?;
         drop(f);
         std::fs::rename(&tmp, path)

@@ -12,8 +12,9 @@ use gltf_json as json;
 use json::validation::Checked::Valid;
 use json::validation::USize64;
 
-use super::io::{atomic_write, extension};
+use super::io::{atomic_write_with, extension};
 use super::tonemap::{Tonemap, auto_exposure, srgb8, stops_to_scale};
+use crate::control::{Cancelled, Control};
 use crate::geom::DVec3;
 use crate::scene::Spectrum;
 
@@ -77,6 +78,30 @@ pub enum MeshError {
         /// What went wrong.
         message: String,
     },
+    /// The user cancelled the export ([`save_mesh_with`]).
+    #[error(transparent)]
+    Cancelled(#[from] Cancelled),
+}
+
+/// Vertices or triangles encoded between two checks of the control in
+/// [`save_mesh_with`].
+const CANCEL_CHECK_ITEMS: usize = 1 << 16;
+
+/// Calls `f` on consecutive ranges of `0..n`, [`CANCEL_CHECK_ITEMS`] long,
+/// checking `control` before each.
+fn in_chunks(
+    n: usize,
+    control: &Control,
+    mut f: impl FnMut(std::ops::Range<usize>),
+) -> Result<(), Cancelled> {
+    let mut start = 0;
+    while start < n {
+        control.check()?;
+        let end = n.min(start + CANCEL_CHECK_ITEMS);
+        f(start..end);
+        start = end;
+    }
+    Ok(())
 }
 
 impl DisplayMesh {
@@ -146,6 +171,19 @@ pub fn save_mesh(
     path: impl AsRef<Path>,
     options: &MeshSaveOptions,
 ) -> Result<(), MeshError> {
+    save_mesh_with(mesh, path, options, &Control::none())
+}
+
+/// [`save_mesh`], checking `control` every 65,536 vertices
+/// or triangles encoded and between the chunks written (16 Mi triangles as
+/// ASCII PLY are 845 MB and take 21 s on 2 cores). Cancelled, it leaves no
+/// file behind and the target untouched.
+pub fn save_mesh_with(
+    mesh: &DisplayMesh,
+    path: impl AsRef<Path>,
+    options: &MeshSaveOptions,
+    control: &Control,
+) -> Result<(), MeshError> {
     let path = path.as_ref();
     let shown = path.display().to_string();
     let ext = extension(path);
@@ -157,20 +195,25 @@ pub fn save_mesh(
         });
     }
     mesh.validate()?;
+    control.check()?;
     let colours = mesh.colours(options)?;
+    control.check()?;
     let bytes = if ext == "glb" {
-        glb_bytes(mesh, &colours).map_err(|message| MeshError::Write {
-            path: shown.clone(),
-            message,
-        })?
+        glb_bytes(mesh, &colours, control, &shown)?
     } else if options.ply_ascii {
-        ply_ascii(mesh, &colours)
+        ply_ascii(mesh, &colours, control)?
     } else {
-        ply_binary(mesh, &colours)
+        ply_binary(mesh, &colours, control)?
     };
-    atomic_write(path, &bytes).map_err(|e| MeshError::Write {
-        path: shown,
-        message: e.to_string(),
+    atomic_write_with(path, &bytes, control).map_err(|e| {
+        if control.is_cancelled() {
+            MeshError::Cancelled(Cancelled)
+        } else {
+            MeshError::Write {
+                path: shown,
+                message: e.to_string(),
+            }
+        }
     })
 }
 
@@ -185,39 +228,55 @@ fn ply_header(mesh: &DisplayMesh, format: &str) -> String {
     )
 }
 
-fn ply_ascii(mesh: &DisplayMesh, colours: &[[f32; 3]]) -> Vec<u8> {
+fn ply_ascii(
+    mesh: &DisplayMesh,
+    colours: &[[f32; 3]],
+    control: &Control,
+) -> Result<Vec<u8>, Cancelled> {
     use std::fmt::Write;
     let mut s = ply_header(mesh, "ascii");
-    for (p, c) in mesh.positions.iter().zip(colours) {
-        let c = c.map(|v| srgb8(f64::from(v)));
-        let _ = writeln!(
-            s,
-            "{} {} {} {} {} {}",
-            p.x as f32, p.y as f32, p.z as f32, c[0], c[1], c[2]
-        );
-    }
-    for t in &mesh.triangles {
-        let _ = writeln!(s, "3 {} {} {}", t[0], t[1], t[2]);
-    }
-    s.into_bytes()
+    in_chunks(mesh.positions.len(), control, |r| {
+        for (p, c) in mesh.positions[r.clone()].iter().zip(&colours[r]) {
+            let c = c.map(|v| srgb8(f64::from(v)));
+            let _ = writeln!(
+                s,
+                "{} {} {} {} {} {}",
+                p.x as f32, p.y as f32, p.z as f32, c[0], c[1], c[2]
+            );
+        }
+    })?;
+    in_chunks(mesh.triangles.len(), control, |r| {
+        for t in &mesh.triangles[r] {
+            let _ = writeln!(s, "3 {} {} {}", t[0], t[1], t[2]);
+        }
+    })?;
+    Ok(s.into_bytes())
 }
 
-fn ply_binary(mesh: &DisplayMesh, colours: &[[f32; 3]]) -> Vec<u8> {
+fn ply_binary(
+    mesh: &DisplayMesh,
+    colours: &[[f32; 3]],
+    control: &Control,
+) -> Result<Vec<u8>, Cancelled> {
     let mut out = ply_header(mesh, "binary_little_endian").into_bytes();
     out.reserve(mesh.positions.len() * 15 + mesh.triangles.len() * 13);
-    for (p, c) in mesh.positions.iter().zip(colours) {
-        for v in [p.x, p.y, p.z] {
-            out.extend_from_slice(&(v as f32).to_le_bytes());
+    in_chunks(mesh.positions.len(), control, |r| {
+        for (p, c) in mesh.positions[r.clone()].iter().zip(&colours[r]) {
+            for v in [p.x, p.y, p.z] {
+                out.extend_from_slice(&(v as f32).to_le_bytes());
+            }
+            out.extend(c.map(|v| srgb8(f64::from(v))));
         }
-        out.extend(c.map(|v| srgb8(f64::from(v))));
-    }
-    for t in &mesh.triangles {
-        out.push(3);
-        for &i in t {
-            out.extend_from_slice(&i.to_le_bytes());
+    })?;
+    in_chunks(mesh.triangles.len(), control, |r| {
+        for t in &mesh.triangles[r] {
+            out.push(3);
+            for &i in t {
+                out.extend_from_slice(&i.to_le_bytes());
+            }
         }
-    }
-    out
+    })?;
+    Ok(out)
 }
 
 fn accessor(
@@ -253,31 +312,47 @@ fn unlit_extension() -> json::extensions::material::Material {
 }
 
 /// The GLB container: header, JSON chunk (space padded), BIN chunk (zero
-/// padded), every chunk 4-byte aligned.
-fn glb_bytes(mesh: &DisplayMesh, colours: &[[f32; 3]]) -> Result<Vec<u8>, String> {
+/// padded), every chunk 4-byte aligned. `shown` names the file in errors.
+fn glb_bytes(
+    mesh: &DisplayMesh,
+    colours: &[[f32; 3]],
+    control: &Control,
+    shown: &str,
+) -> Result<Vec<u8>, MeshError> {
+    let failed = |message: String| MeshError::Write {
+        path: shown.to_string(),
+        message,
+    };
     let n = mesh.positions.len();
     let mut bin: Vec<u8> = Vec::with_capacity(n * 24 + mesh.triangles.len() * 12);
     let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
-    for p in &mesh.positions {
-        let q = [p.x as f32, p.y as f32, p.z as f32];
-        for k in 0..3 {
-            lo[k] = lo[k].min(q[k]);
-            hi[k] = hi[k].max(q[k]);
-            bin.extend_from_slice(&q[k].to_le_bytes());
+    in_chunks(n, control, |r| {
+        for p in &mesh.positions[r] {
+            let q = [p.x as f32, p.y as f32, p.z as f32];
+            for k in 0..3 {
+                lo[k] = lo[k].min(q[k]);
+                hi[k] = hi[k].max(q[k]);
+                bin.extend_from_slice(&q[k].to_le_bytes());
+            }
         }
-    }
+    })?;
     let colour_offset = bin.len();
-    for c in colours {
-        for v in c {
-            bin.extend_from_slice(&v.to_le_bytes());
+    in_chunks(colours.len(), control, |r| {
+        for c in &colours[r] {
+            for v in c {
+                bin.extend_from_slice(&v.to_le_bytes());
+            }
         }
-    }
+    })?;
     let index_offset = bin.len();
-    for t in &mesh.triangles {
-        for i in t {
-            bin.extend_from_slice(&i.to_le_bytes());
+    in_chunks(mesh.triangles.len(), control, |r| {
+        for t in &mesh.triangles[r] {
+            for i in t {
+                bin.extend_from_slice(&i.to_le_bytes());
+            }
         }
-    }
+    })?;
+
     let bin_len = bin.len();
     while !bin.len().is_multiple_of(4) {
         bin.push(0);
@@ -373,13 +448,13 @@ fn glb_bytes(mesh: &DisplayMesh, colours: &[[f32; 3]]) -> Result<Vec<u8>, String
     });
     root.scene = Some(json::Index::new(0));
 
-    let mut js = root.to_vec().map_err(|e| e.to_string())?;
+    let mut js = root.to_vec().map_err(|e| failed(e.to_string()))?;
     while !js.len().is_multiple_of(4) {
         js.push(b' ');
     }
     let total = 12 + 8 + js.len() + 8 + bin.len();
     let total =
-        u32::try_from(total).map_err(|_| "the mesh exceeds the 4 GiB GLB limit".to_string())?;
+        u32::try_from(total).map_err(|_| failed("the mesh exceeds the 4 GiB GLB limit".into()))?;
     let mut out = Vec::with_capacity(total as usize);
     out.extend_from_slice(b"glTF");
     out.extend_from_slice(&2u32.to_le_bytes());

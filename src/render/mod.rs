@@ -24,8 +24,10 @@ pub use diff::{
     DiffOptions, DiffStats, LEGEND_HEIGHT, difference_image, false_colour, polygon_difference_image,
 };
 pub use image::{IMAGE_EXTENSIONS, Image, ImageComparison, ImageError, ImageKind, SaveOptions};
+pub(crate) use io::atomic_write;
 pub use mesh_export::{
     DisplayMesh, MAX_MESH_ELEMENTS, MESH_EXTENSIONS, MeshError, MeshSaveOptions, save_mesh,
+    save_mesh_with,
 };
 pub use overlay::{
     EdgeClass, OverlaySegment, draw_overlay, leaf_outline_segments, polygon_edge_segments,

@@ -19,6 +19,7 @@ pub mod library;
 pub mod obj;
 mod spectrum;
 
+use crate::control::{Cancelled, Control};
 use crate::geom::{Aabb, ConvexPolygon2, DVec2, DVec3, Frame, convex_decompose, newell_normal};
 pub use spectrum::Spectrum;
 
@@ -369,12 +370,25 @@ impl Scene {
     /// The outcome of the last search [`Scene::stack_coincident`] made is
     /// kept; a call on the same geometry returns it without searching.
     pub fn coincident_overlaps(&self) -> CoincidentFound {
+        match self.coincident_overlaps_with(&Control::none()) {
+            Ok(found) => found,
+            Err(Cancelled) => unreachable!("a control that is never cancelled"),
+        }
+    }
+
+    /// [`Scene::coincident_overlaps`], checking `control` every
+    /// [`CANCEL_CHECK_TESTS`] pair tests: a search that runs to its budget
+    /// makes 2·10⁸ of them, about 5 s.
+    pub fn coincident_overlaps_with(
+        &self,
+        control: &Control,
+    ) -> Result<CoincidentFound, Cancelled> {
         if let Some((print, found)) = &self.coincident_memo
             && *print == self.geometry_print()
         {
-            return found.clone();
+            return Ok(found.clone());
         }
-        self.search_coincident()
+        self.search_coincident(control)
     }
 
     /// A 64-bit hash of every polygon's vertices, frame, outline and area:
@@ -403,8 +417,8 @@ impl Scene {
         h.finish()
     }
 
-    /// [`Scene::coincident_overlaps`] without the kept result.
-    fn search_coincident(&self) -> CoincidentFound {
+    /// [`Scene::coincident_overlaps_with`] without the kept result.
+    fn search_coincident(&self, control: &Control) -> Result<CoincidentFound, Cancelled> {
         let size = self.size();
         let key = |i: PolygonId| {
             let p = &self.polygons[i];
@@ -434,54 +448,17 @@ impl Scene {
                 .saturating_add(COINCIDENT_PAIRS_PER_POLYGON.saturating_mul(self.polygons.len())),
             pairs: Vec::new(),
             flat: vec![ConvexPolygon2::new(Vec::new()); self.polygons.len()],
+            control,
         };
-        for group in order.chunk_by(|&a, &b| keys[a] == keys[b]) {
-            if group.len() < 2 {
-                continue;
+        match search.run(&order, &keys) {
+            Ok(()) => {
+                let mut out = search.pairs;
+                out.sort_unstable();
+                Ok(Ok(out))
             }
-            let n = self.polygons[group[0]].normal().abs();
-            // The grid's two axes: the plane's projection with the least
-            // foreshortening.
-            let axes = if n.x >= n.y && n.x >= n.z {
-                (1, 2)
-            } else if n.y >= n.z {
-                (0, 2)
-            } else {
-                (0, 1)
-            };
-            search.axes = axes;
-            let frame = &self.polygons[group[0]].frame;
-            for &i in group {
-                search.flat[i] = ConvexPolygon2::new(
-                    self.polygons[i]
-                        .vertices
-                        .iter()
-                        .map(|&v| frame.to_local(v))
-                        .collect(),
-                );
-            }
-            let grid = PlaneGrid::new(group, &boxes, axes);
-            for cell in 0..grid.cells() {
-                let members = grid.members(cell);
-                for (k, &i) in members.iter().enumerate() {
-                    for &j in &members[k + 1..] {
-                        search.test(i as PolygonId, j as PolygonId, Some((&grid, cell)))?;
-                    }
-                }
-            }
-            // Polygons too large for the grid meet every other directly
-            // (`large` ascends, as `group` does: a pair of two is met once).
-            for &i in &grid.large {
-                for &j in group {
-                    if j != i && (j > i || grid.large.binary_search(&j).is_err()) {
-                        search.test(i, j, None)?;
-                    }
-                }
-            }
+            Err(SearchStop::Over(e)) => Ok(Err(e)),
+            Err(SearchStop::Cancelled) => Err(Cancelled),
         }
-        let mut out = search.pairs;
-        out.sort_unstable();
-        Ok(out)
     }
 
     /// Puts the later polygon of every coincident overlapping pair
@@ -504,6 +481,17 @@ impl Scene {
     /// 2,315 → 2,926 leaves at high); a lone cover (a rug, a poster) has
     /// no neighbours to leave.
     pub fn stack_coincident(&mut self) -> usize {
+        match self.stack_coincident_with(&Control::none()) {
+            Ok(count) => count,
+            Err(Cancelled) => unreachable!("a control that is never cancelled"),
+        }
+    }
+
+    /// [`Scene::stack_coincident`], checking `control` as
+    /// [`Scene::coincident_overlaps_with`] does. Cancelled, it leaves the
+    /// rounds already stacked in place and the scene still pending
+    /// ([`Scene::stack_pending`]), so the next call goes on from there.
+    pub fn stack_coincident_with(&mut self, control: &Control) -> Result<usize, Cancelled> {
         self.stack_pending = false;
         let lift = STACK_LIFT * self.size();
         let mut count = 0;
@@ -516,7 +504,13 @@ impl Scene {
             // A search already made of this geometry gave its note then.
             let (known, found) = match &self.coincident_memo {
                 Some((p, found)) if *p == print => (true, found.clone()),
-                _ => (false, self.search_coincident()),
+                _ => match self.search_coincident(control) {
+                    Ok(found) => (false, found),
+                    Err(Cancelled) => {
+                        self.stack_pending = true;
+                        return Err(Cancelled);
+                    }
+                },
             };
             let pairs = match found {
                 Ok(pairs) if pairs.is_empty() => {
@@ -554,7 +548,7 @@ impl Scene {
                 }
             }
         }
-        count
+        Ok(count)
     }
 
     /// Whether [`Scene::stack_coincident`] may have pairs to stack.
@@ -660,9 +654,71 @@ struct PairSearch<'a> {
     /// the plane's first polygon: the separating-axis test's input, made
     /// once per polygon rather than once per pair.
     flat: Vec<ConvexPolygon2>,
+    control: &'a Control,
+}
+
+/// Pair tests between two checks of the control in a coincident search.
+pub const CANCEL_CHECK_TESTS: usize = 1 << 16;
+
+/// Why a [`PairSearch`] stopped early.
+enum SearchStop {
+    /// Over a budget: the search's answer.
+    Over(SceneError),
+    /// The user cancelled it.
+    Cancelled,
 }
 
 impl PairSearch<'_> {
+    /// Tests the pairs of every plane of `order` (polygon ids sorted by
+    /// their plane `keys`).
+    fn run<K: PartialEq>(&mut self, order: &[PolygonId], keys: &[K]) -> Result<(), SearchStop> {
+        for group in order.chunk_by(|&a, &b| keys[a] == keys[b]) {
+            if group.len() < 2 {
+                continue;
+            }
+            let n = self.scene.polygons[group[0]].normal().abs();
+            // The grid's two axes: the plane's projection with the least
+            // foreshortening.
+            let axes = if n.x >= n.y && n.x >= n.z {
+                (1, 2)
+            } else if n.y >= n.z {
+                (0, 2)
+            } else {
+                (0, 1)
+            };
+            self.axes = axes;
+            let frame = &self.scene.polygons[group[0]].frame;
+            for &i in group {
+                self.flat[i] = ConvexPolygon2::new(
+                    self.scene.polygons[i]
+                        .vertices
+                        .iter()
+                        .map(|&v| frame.to_local(v))
+                        .collect(),
+                );
+            }
+            let grid = PlaneGrid::new(group, self.boxes, axes);
+            for cell in 0..grid.cells() {
+                let members = grid.members(cell);
+                for (k, &i) in members.iter().enumerate() {
+                    for &j in &members[k + 1..] {
+                        self.test(i as PolygonId, j as PolygonId, Some((&grid, cell)))?;
+                    }
+                }
+            }
+            // Polygons too large for the grid meet every other directly
+            // (`large` ascends, as `group` does: a pair of two is met once).
+            for &i in &grid.large {
+                for &j in group {
+                    if j != i && (j > i || grid.large.binary_search(&j).is_err()) {
+                        self.test(i, j, None)?;
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// Tests polygons `i` and `j` of one plane. A pair found in a grid cell
     /// is tested only in the cell holding the lower corner of the two
     /// boxes' intersection: both boxes cover that cell whenever their
@@ -672,14 +728,19 @@ impl PairSearch<'_> {
         i: PolygonId,
         j: PolygonId,
         cell: Option<(&PlaneGrid, usize)>,
-    ) -> Result<(), SceneError> {
-        let too_many = |what, limit| SceneError::TooManyCoincident {
-            what,
-            limit,
-            a: i.min(j),
-            b: i.max(j),
+    ) -> Result<(), SearchStop> {
+        let too_many = |what, limit| {
+            SearchStop::Over(SceneError::TooManyCoincident {
+                what,
+                limit,
+                a: i.min(j),
+                b: i.max(j),
+            })
         };
         self.tests += 1;
+        if self.tests.is_multiple_of(CANCEL_CHECK_TESTS) && self.control.is_cancelled() {
+            return Err(SearchStop::Cancelled);
+        }
         if self.tests > self.max_tests {
             return Err(too_many("pair tests", self.max_tests));
         }

@@ -38,6 +38,7 @@
 //! without a warning.
 
 use super::{ConvexPieces, Diagnostic, MAX_POLYGONS, Material, Scene, SceneError, convex_pieces};
+use crate::control::{Cancelled, Control};
 use crate::geom::DVec3;
 use crate::scene::Spectrum;
 use std::collections::HashMap;
@@ -124,6 +125,9 @@ pub enum ObjError {
         /// [`MAX_POLYGONS`].
         limit: usize,
     },
+    /// The user cancelled the import ([`load_obj_with`]).
+    #[error(transparent)]
+    Cancelled(#[from] Cancelled),
 }
 
 /// Loads an OBJ file and its MTL libraries (resolved relative to the OBJ's
@@ -131,6 +135,14 @@ pub enum ObjError {
 /// faces, missing materials) are in the scene's diagnostics. See the module
 /// documentation for the numbering and validation rules.
 pub fn load_obj(path: &Path) -> Result<Scene, ObjError> {
+    load_obj_with(path, &Control::none())
+}
+
+/// [`load_obj`], checking `control` between stages, every
+/// [`CANCEL_CHECK_FACES`] faces and in the coincident search
+/// ([`Scene::stack_coincident_with`]): a file of millions of faces, or a
+/// fan of 20,000 triangles, takes seconds.
+pub fn load_obj_with(path: &Path, control: &Control) -> Result<Scene, ObjError> {
     let obj = read_text(path)?;
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
     let mut loader = |name: &str| -> Result<MtlSource, ObjError> {
@@ -143,8 +155,11 @@ pub fn load_obj(path: &Path) -> Result<Scene, ObjError> {
             Err(e) => Ok(MtlSource::Missing(format!("{}: {e}", p.display()))),
         }
     };
-    import(&obj, path, &mut loader, None)
+    import(&obj, path, &mut loader, None, control)
 }
+
+/// Faces converted between two checks of the control in [`load_obj_with`].
+pub const CANCEL_CHECK_FACES: usize = 4096;
 
 /// Imports OBJ text without touching the filesystem. `mtl`, when given, is
 /// the material library for every `mtllib` statement (and is used even when
@@ -158,7 +173,7 @@ pub fn load_obj_from_str(obj: &str, mtl: Option<&str>, name: &str) -> Result<Sce
         )))
     };
     let given = mtl.map(|t| (mtl_path, t));
-    import(obj, Path::new(name), &mut loader, given)
+    import(obj, Path::new(name), &mut loader, given, &Control::none())
 }
 
 /// Where an `mtllib` statement led.
@@ -585,8 +600,10 @@ fn import(
     path: &Path,
     loader: &mut dyn FnMut(&str) -> Result<MtlSource, ObjError>,
     given_mtl: Option<(PathBuf, &str)>,
+    control: &Control,
 ) -> Result<Scene, ObjError> {
     let scan = scan_obj(text, path)?;
+    control.check()?;
     let mut diagnostics: Vec<Diagnostic> = Vec::new();
     let here = |line: usize| format!("{}:{line}", path.display());
 
@@ -648,7 +665,9 @@ fn import(
     }
 
     // Geometry from tobj, matched face by face with the scan.
+    control.check()?;
     let tfaces = tobj_faces(text, path)?;
+    control.check()?;
     let kept_by_tobj = scan
         .faces
         .iter()
@@ -667,6 +686,9 @@ fn import(
 
     let mut kept: Vec<(ConvexPieces, Material, usize)> = Vec::new();
     for (fi, f) in scan.faces.iter().enumerate() {
+        if fi % CANCEL_CHECK_FACES == 0 {
+            control.check()?;
+        }
         let n = f.vertices.len();
         if (1..3).contains(&n) {
             diagnostics.push(Diagnostic {
@@ -746,7 +768,7 @@ fn import(
     }
     // Face order decides which of a coincident pair is on top.
     let before = scene.diagnostics.len();
-    scene.stack_coincident();
+    scene.stack_coincident_with(control)?;
     // A search over its budget says so in the scene's notes.
     diagnostics.extend(scene.diagnostics.drain(before..).map(|d| Diagnostic {
         location: path.display().to_string(),

@@ -123,7 +123,7 @@ fn discontinuities(
         map,
         &["sources", "orders", "length_tolerance", "max_wedges"],
     )?;
-    let scene = s.stacked_snapshot();
+    let scene = s.stacked_snapshot(ctx.control())?;
     let mut opts = DiscontinuityOptions {
         sources: read_sources(&o, call, "sources", scene.polygon_count())?,
         ..Default::default()

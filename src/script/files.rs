@@ -12,7 +12,6 @@ use super::ScriptContext;
 use super::convert::{RhaiResult, runtime_error};
 use rhai::{Array, Dynamic, Engine, FuncRegistration};
 use std::path::{Component, Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Why a file could not be read or written.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -273,26 +272,16 @@ impl ScriptContext {
 
 /// Writes `bytes` to `path` through a temporary file in the same folder and
 /// a rename, creating missing folders. Readers never see a partial file.
+/// The one atomic writer, shared with images, meshes and plots.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    static COUNTER: AtomicU64 = AtomicU64::new(0);
     let dir = path
         .parent()
         .ok_or_else(|| std::io::Error::other("the path has no folder"))?;
     std::fs::create_dir_all(dir)?;
-    let name = path
-        .file_name()
-        .ok_or_else(|| std::io::Error::other("the path has no file name"))?;
-    let tmp = dir.join(format!(
-        ".{}.tmp-{}-{}",
-        name.to_string_lossy(),
-        std::process::id(),
-        COUNTER.fetch_add(1, Ordering::Relaxed)
-    ));
-    let result = std::fs::write(&tmp, bytes).and_then(|()| std::fs::rename(&tmp, path));
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
+    if path.file_name().is_none() {
+        return Err(std::io::Error::other("the path has no file name"));
     }
-    result
+    crate::render::atomic_write(path, bytes)
 }
 
 fn file_err(call: &str, e: FileError) -> Box<rhai::EvalAltResult> {

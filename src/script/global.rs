@@ -196,7 +196,8 @@ pub fn run_global(
     // Z-fighting pairs double the light on their overlap: worth a warning
     // before the solve, not an error (the solution is still usable).
     if !ctx.quiet()
-        && let Some(w) = super::scene::coincident_warning(&scene)
+        && let Some(w) = super::scene::coincident_warning(&scene, ctx.control())
+            .map_err(|_| super::cancelled())?
     {
         ctx.warn(&w);
     }
@@ -319,7 +320,7 @@ pub fn register(engine: &mut Engine, ctx: &ScriptContext) {
             engine,
             move |s: &mut super::SceneHandle, map: Map| -> RhaiResult<GlobalHandle> {
                 let o = Options::new("global_pass", map, GLOBAL_KEYS)?;
-                run_global(&c, "global_pass", s.stacked_snapshot(), &o)
+                run_global(&c, "global_pass", s.stacked_snapshot(c.control())?, &o)
             },
         );
     let c = ctx.clone();
@@ -332,7 +333,7 @@ pub fn register(engine: &mut Engine, ctx: &ScriptContext) {
                 run_global(
                     &c,
                     "global_pass",
-                    s.stacked_snapshot(),
+                    s.stacked_snapshot(c.control())?,
                     &Options::empty("global_pass"),
                 )
             },

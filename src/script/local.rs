@@ -25,7 +25,7 @@ use crate::local::{
 use crate::render::{
     Camera, DisplayMesh, EdgeClass as OverlayClass, Image, MeshSaveOptions, OverlaySegment,
     PlaneOptions, PlaneSegment, Tonemap, draw_overlay, polygon_edge_segments, polygon_image,
-    render, save_mesh, segments_from_discontinuities,
+    render, save_mesh_with, segments_from_discontinuities,
 };
 use crate::scene::{PolygonId, Spectrum};
 use rhai::{Array, Dynamic, Engine, FuncRegistration, Map};
@@ -256,7 +256,7 @@ fn solve(ctx: &ScriptContext, s: &super::SceneHandle, map: Map) -> RhaiResult<Lo
     let call = "solve";
     let keys = solve_keys();
     let o = Options::new(call, map, &keys)?;
-    let g = run_global(ctx, call, s.stacked_snapshot(), &o)?;
+    let g = run_global(ctx, call, s.stacked_snapshot(ctx.control())?, &o)?;
     // The local pass meshes with what the global pass used (the same
     // `discontinuities` choice), so nothing is located twice.
     let default = match &g.discontinuities {
@@ -634,13 +634,16 @@ fn save_mesh_local(
              {MAX_EXPORT_TRIANGLES}; use fewer `subdivisions`"
         )));
     }
-    let (positions, radiosity, triangles) = m.solution.display_mesh(k);
+    let (positions, radiosity, triangles) = m
+        .solution
+        .display_mesh_with(k, ctx.control())
+        .map_err(|e| lib_error(call, e))?;
     let mesh = DisplayMesh {
         positions,
         radiosity,
         triangles,
     };
-    save_mesh(&mesh, &resolved, &opts).map_err(|e| lib_error(call, e))?;
+    save_mesh_with(&mesh, &resolved, &opts, ctx.control()).map_err(|e| lib_error(call, e))?;
     Ok(resolved.display().to_string())
 }
 

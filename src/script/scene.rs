@@ -12,6 +12,7 @@ use super::convert::{
     to_point, to_points,
 };
 use super::options::Options;
+use crate::control::{Cancelled, Control};
 use crate::geom::DVec3;
 use crate::scene::{Material, PolygonId, Scene, SceneError};
 use rhai::{Array, Dynamic, Engine, FuncRegistration, Map};
@@ -38,19 +39,22 @@ impl SceneHandle {
     /// first ([`Scene::stack_coincident`]: the later of a pair lies on the
     /// earlier), as every stage takes it. Only stages pay for the search
     /// (once after any edits), so a script that queries as it builds stays
-    /// linear.
-    pub fn stacked_snapshot(&self) -> Arc<Scene> {
+    /// linear. Cancelled, it stops the run (exit code 130, or back to the
+    /// prompt) and leaves the scene pending ([`Scene::stack_coincident_with`]).
+    pub fn stacked_snapshot(&self, control: &Control) -> RhaiResult<Arc<Scene>> {
         {
             let guard = self.0.read().unwrap_or_else(|e| e.into_inner());
             if !guard.stack_pending() {
-                return guard.clone();
+                return Ok(guard.clone());
             }
         }
         let mut guard = self.0.write().unwrap_or_else(|e| e.into_inner());
         if guard.stack_pending() {
-            Arc::make_mut(&mut guard).stack_coincident();
+            Arc::make_mut(&mut guard)
+                .stack_coincident_with(control)
+                .map_err(|_| super::cancelled())?;
         }
-        guard.clone()
+        Ok(guard.clone())
     }
 
     /// Applies `f` to the scene.
@@ -291,8 +295,8 @@ fn register_scene(engine: &mut Engine, ctx: &ScriptContext) {
                 .map_err(|e| runtime_error(format!("load_obj: {e}")))?;
             c.check_obj_libraries(&file)
                 .map_err(|e| runtime_error(format!("load_obj: {e}")))?;
-            let scene = crate::scene::obj::load_obj(&file)
-                .map_err(|e| runtime_error(format!("load_obj: {e}")))?;
+            let scene = crate::scene::obj::load_obj_with(&file, c.control())
+                .map_err(|e| super::lib_error("load_obj", e))?;
             Ok(SceneHandle::new(scene))
         });
 
@@ -485,12 +489,14 @@ fn register_scene(engine: &mut Engine, ctx: &ScriptContext) {
                 })
                 .collect()
         });
+    let c = ctx.clone();
     FuncRegistration::new("coincident_pairs")
         .with_comments(["/// Pairs of polygons in one plane, facing the same way, whose interiors overlap (z-fighting): array of `#{ a: id, b: id, overlap_area: m² }` with a < b, sorted. The later polygon of a pair lies on the earlier one (lifted by 1e-6 of the scene size before any stage runs), so `a` is dark where `b` covers it and the light there is counted once; add them in the other order to put `a` on top. `global_pass` and `solve` warn about them.\n///\n/// ```rhai\n/// let s = scene();\n/// let m = material(#{ reflectance: [0.5, 0.5, 0.5] });\n/// s.add_quad([0, 0, 0], [0, 0, 1], [1, 0, 0], m);\n/// s.add_quad([0.5, 0, 0.5], [0, 0, 1], [1, 0, 0], m);\n/// s.coincident_pairs() // [#{ a: 0, b: 1, overlap_area: 0.25 }]\n/// ```"])
         .with_params_info(["Array"])
-        .register_into_engine(engine, |s: &mut SceneHandle| -> RhaiResult<Array> {
+        .register_into_engine(engine, move |s: &mut SceneHandle| -> RhaiResult<Array> {
             let sc = s.snapshot();
-            Ok(coincident_pairs(&sc)
+            Ok(coincident_pairs(&sc, c.control())
+                .map_err(|_| super::cancelled())?
                 .map_err(|e| scene_err("coincident_pairs", e))?
                 .into_iter()
                 .map(|(a, b)| {
@@ -505,10 +511,11 @@ fn register_scene(engine: &mut Engine, ctx: &ScriptContext) {
                 })
                 .collect())
         });
+    let c = ctx.clone();
     FuncRegistration::new("stats")
         .with_comments(["/// `#{ polygons, emitters, area, size, diagnostics, coincident_pairs }` of a scene (`coincident_pairs` counts the pairs `s.coincident_pairs()` lists, and is `()` when that search runs over its budget: thousands of polygons piled in one plane, or a fan of some 20,000 triangles around one vertex; `s.coincident_pairs()` then fails saying so)."])
         .with_params_info(["Map"])
-        .register_into_engine(engine, |s: &mut SceneHandle| -> RhaiResult<Map> {
+        .register_into_engine(engine, move |s: &mut SceneHandle| -> RhaiResult<Map> {
             let sc = s.snapshot();
             let mut m = Map::new();
             m.insert(
@@ -532,7 +539,9 @@ fn register_scene(engine: &mut Engine, ctx: &ScriptContext) {
             // other figures: `coincident_pairs()` is the call that says why.
             m.insert(
                 "coincident_pairs".into(),
-                coincident_pairs(&sc).map_or(Dynamic::UNIT, |p| Dynamic::from_int(p.len() as i64)),
+                coincident_pairs(&sc, c.control())
+                    .map_err(|_| super::cancelled())?
+                    .map_or(Dynamic::UNIT, |p| Dynamic::from_int(p.len() as i64)),
             );
             Ok(m)
         });
@@ -542,25 +551,31 @@ fn register_scene(engine: &mut Engine, ctx: &ScriptContext) {
 const WARN_PAIRS_LISTED: usize = 3;
 
 /// The coincident pairs of `s`, stacked or not, sorted.
-fn coincident_pairs(s: &Scene) -> Result<Vec<(PolygonId, PolygonId)>, SceneError> {
+fn coincident_pairs(
+    s: &Scene,
+    control: &Control,
+) -> Result<Result<Vec<(PolygonId, PolygonId)>, SceneError>, Cancelled> {
     let mut pairs = s.stacked.clone();
-    pairs.extend(s.coincident_overlaps()?);
+    match s.coincident_overlaps_with(control)? {
+        Ok(found) => pairs.extend(found),
+        Err(e) => return Ok(Err(e)),
+    }
     pairs.sort_unstable();
     pairs.dedup();
-    Ok(pairs)
+    Ok(Ok(pairs))
 }
 
 /// The warning a stage prints before it solves a scene with z-fighting
 /// pairs ([`Scene::stacked`], or still coincident), naming the first few
 /// and the total; `None` when there are none.
-pub fn coincident_warning(s: &Scene) -> Option<String> {
-    let pairs = match coincident_pairs(s) {
+pub fn coincident_warning(s: &Scene, control: &Control) -> Result<Option<String>, Cancelled> {
+    let pairs = match coincident_pairs(s, control)? {
         Ok(pairs) => pairs,
-        Err(e) => return Some(format!("coincident polygons not stacked: {e}")),
+        Err(e) => return Ok(Some(format!("coincident polygons not stacked: {e}"))),
     };
     let n = pairs.len();
     if n == 0 {
-        return None;
+        return Ok(None);
     }
     let mut listed: Vec<String> = pairs
         .iter()
@@ -581,10 +596,10 @@ pub fn coincident_warning(s: &Scene) -> Option<String> {
             "the later of each lies on the earlier, which is dark beneath it",
         )
     };
-    Some(format!(
+    Ok(Some(format!(
         "scene has {n} coincident overlapping polygon {pairs_word} ({}): {which}; reorder or move them if that is not meant (see s.coincident_pairs())",
         listed.join(", ")
-    ))
+    )))
 }
 
 /// The scenes of [`crate::scene::library`] by name.

@@ -110,7 +110,7 @@ fn temp_files(dir: &Path) -> Vec<PathBuf> {
             let p = e.path();
             if p.is_dir() {
                 stack.push(p);
-            } else if e.file_name().to_string_lossy().contains(".tmp-") {
+            } else if e.file_name().to_string_lossy().ends_with(".tmp") {
                 found.push(p);
             }
         }
@@ -337,7 +337,7 @@ fn path_traversal_is_refused_by_every_file_binding() {
     // Symlinks inside the script folder pointing outside it.
     #[cfg(unix)]
     {
-        for ext in ["obj", "csv", "txt"] {
+        for ext in ["obj", "csv", "txt", "png", "ply"] {
             std::os::unix::fs::symlink(
                 root.join(format!("secret.{ext}")),
                 sb.work().join(format!("link.{ext}")),
@@ -364,6 +364,8 @@ fn path_traversal_is_refused_by_every_file_binding() {
         reads.push("link.EXT".into());
         reads.push("up/secret.EXT".into());
         writes.push("up/evil3.EXT".into());
+        // A file symlink to one outside: writing through it would clobber it.
+        writes.push("link.EXT".into());
     }
     for (case, msg) in try_all(&sb, READERS, &reads)
         .into_iter()
@@ -385,8 +387,29 @@ fn path_traversal_is_refused_by_every_file_binding() {
         .filter(|n| n.starts_with("evil"))
         .collect();
     assert!(stray.is_empty(), "{stray:?}");
+    for ext in ["obj", "csv", "txt", "png", "ply"] {
+        let secret = std::fs::read_to_string(root.join(format!("secret.{ext}"))).unwrap();
+        assert_eq!(secret, "v 0 0 0\n", "secret.{ext} was overwritten");
+    }
     assert_eq!(std::fs::read_dir(outside.path()).unwrap().count(), 0);
     assert!(temp_files(sb.root()).is_empty());
+    // `file_exists` tells nothing of files outside: false for each of them
+    // (they all exist), true for one inside.
+    std::fs::write(sb.work().join("here.txt"), "x").unwrap();
+    let mut probe = String::new();
+    for p in &reads {
+        probe.push_str(&format!(
+            "print(file_exists({:?}));\n",
+            p.replace("EXT", "txt")
+        ));
+    }
+    probe.push_str("print(file_exists(\"here.txt\"));\n");
+    let said = sb
+        .run_with("exists.rhai", &probe, Limits::default())
+        .unwrap();
+    let mut want = vec!["false".to_string(); reads.len()];
+    want.push("true".into());
+    assert_eq!(said, want, "{reads:?}");
 
     // The same calls inside the sandbox succeed (so the probe can fail).
     std::fs::write(
@@ -451,32 +474,63 @@ fn a_script_may_not_overwrite_itself_by_any_spelling() {
 
 #[test]
 fn every_file_binding_is_covered() {
-    // A binding that touches files goes through the sandbox helpers; each
-    // helper call site must belong to a binding the tests above probe.
+    // A binding that touches files goes through the sandbox helpers of
+    // `files.rs`; each helper call site outside it must belong to a binding
+    // the tests above probe. Every file of `src/script` is read, a new one
+    // included, and any file access of its own outside the helpers fails
+    // the test: reading counts as much as writing.
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("src/script");
+    let raw = [
+        "std::fs::write",
+        "fs::write(",
+        "File::create",
+        "File::open",
+        "OpenOptions",
+        "std::fs::read",
+        "fs::read(",
+        "read_to_string(",
+        "std::fs::copy",
+        "std::fs::rename",
+        "remove_file",
+        "read_dir(",
+    ];
+    let helpers = [
+        "resolve_read(",
+        "resolve_write(",
+        "read_file(",
+        "write_file(",
+        "writable(",
+    ];
     let mut sites = Vec::new();
-    for f in ["scene.rs", "render.rs", "local.rs", "global.rs", "disc.rs"] {
+    let mut own_reads = Vec::new();
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().to_string())
+        .filter(|n| n.ends_with(".rs"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 13, "{files:?}");
+    for f in &files {
         let text = std::fs::read_to_string(dir.join(f)).unwrap();
-        for (i, line) in text.lines().enumerate() {
-            if [
-                "resolve_read(",
-                "resolve_write(",
-                "read_file(",
-                "write_file(",
-                "writable(",
-            ]
-            .iter()
-            .any(|n| line.contains(n))
-                && !line.trim_start().starts_with("//")
-                && !line.contains("fn writable(")
-            {
-                sites.push(format!("{f}:{}", i + 1));
+        // Unit tests at the end of a file may touch their own temp files.
+        let code = text.split("#[cfg(test)]").next().unwrap_or("");
+        for (i, line) in code.lines().enumerate() {
+            let at = format!("{f}:{}", i + 1);
+            if line.trim_start().starts_with("//") {
+                continue;
             }
-            assert!(
-                !line.contains("std::fs::write") && !line.contains("File::create"),
-                "{f}:{}: writes a file without the sandbox",
-                i + 1
-            );
+            // The sandbox itself and the module resolver (confined to the
+            // script's folder, tested in `scripts::imports_are_confined…`).
+            if f == "files.rs" || f == "resolver.rs" {
+                continue;
+            }
+            if helpers.iter().any(|n| line.contains(n)) && !line.contains("fn writable(") {
+                sites.push(at.clone());
+            }
+            if raw.iter().any(|n| line.contains(n)) {
+                own_reads.push(at);
+            }
         }
     }
     // load_obj (scene.rs); image save, the `writable` helper itself and
@@ -484,6 +538,16 @@ fn every_file_binding_is_covered() {
     // saved by the image `save`. A new site means a new binding to add to
     // READERS/WRITERS above, then to this count.
     assert_eq!(sites.len(), 5, "file-touching call sites: {sites:?}");
+    // The only other accesses: `run_file` and `check_file` in mod.rs read
+    // the script named on the command line, not a path a script chose.
+    assert_eq!(
+        own_reads
+            .iter()
+            .map(|s| s.split(':').next().unwrap())
+            .collect::<Vec<_>>(),
+        vec!["mod.rs", "mod.rs"],
+        "file access outside the sandbox helpers: {own_reads:?}"
+    );
 }
 
 // ---------------------------------------------------------------------------
@@ -1410,6 +1474,114 @@ fn cancelling_a_render_returns_within_a_second() {
             )
         },
         |r| matches!(r, Err(RenderError::Cancelled(_))),
+    );
+}
+
+/// An OBJ disc of `n` fan triangles around its centre (a cylinder's cap):
+/// at 20,000 the coincident search tests 2·10⁸ pairs of boxes, about 4 s,
+/// before its budget stops it.
+fn fan_obj(n: usize) -> String {
+    let mut obj = String::from("v 0 0 0\n");
+    for k in 0..n {
+        let a = std::f64::consts::TAU * k as f64 / n as f64;
+        obj.push_str(&format!("v {} 0 {}\n", a.cos(), -a.sin()));
+    }
+    for k in 0..n {
+        obj.push_str(&format!("f 1 {} {}\n", 2 + k, 2 + (k + 1) % n));
+    }
+    obj
+}
+
+/// The coincident search, the stacking that runs it, the OBJ import that
+/// stacks and a script's `load_obj` each stop within a second of the flag;
+/// cancelled stacking leaves the scene pending, and a later call finishes it.
+#[test]
+fn cancelling_the_coincident_search_and_the_import_returns_within_a_second() {
+    use penumbra::scene::obj::{ObjError, load_obj_with};
+    let sb = Sandbox::new();
+    let file = sb.write("fan.obj", &fan_obj(20_000));
+    let mut fan =
+        penumbra::scene::obj::load_obj_from_str(&fan_obj(20_000), None, "fan.obj").unwrap();
+    // Loading searched and kept the outcome; a moved vertex needs a search.
+    fan.polygons[0].vertices[1].x += 1e-3;
+    check_cancels(
+        "coincident search",
+        Duration::from_millis(300),
+        |c| fan.coincident_overlaps_with(c),
+        |r| r.is_err(),
+    );
+    let mut edited = fan.clone();
+    edited.mark_edited();
+    check_cancels(
+        "stacking",
+        Duration::from_millis(300),
+        |c| edited.stack_coincident_with(c),
+        |r| r.is_err(),
+    );
+    assert!(edited.stack_pending());
+    assert_eq!(edited.stack_coincident_with(&Control::none()), Ok(0));
+    assert!(!edited.stack_pending());
+    check_cancels(
+        "OBJ import",
+        Duration::from_millis(300),
+        |c| load_obj_with(&file, c),
+        |r| matches!(r, Err(ObjError::Cancelled(_))),
+    );
+    let script = sb.write(
+        "load.rhai",
+        "let s = load_obj(\"fan.obj\");\nwrite_text(out_path(\"after.txt\"), \"x\");\n",
+    );
+    let (mut settings, _) = sb.settings(Limits::default());
+    check_cancels(
+        "load_obj in a script",
+        Duration::from_millis(300),
+        |c| {
+            settings.control = c.clone();
+            script::run_file(&script, settings, &[])
+        },
+        |r| matches!(r, Err(e) if e.kind == ErrorKind::Cancelled),
+    );
+    assert!(!sb.out().join("after.txt").exists());
+}
+
+/// An export of millions of triangles (16 Mi as ASCII PLY took 21 s, as
+/// GLB 8.9 s) stops within a second of the flag, in every format, leaving
+/// neither the target nor a temporary file.
+#[test]
+fn cancelling_a_mesh_export_returns_within_a_second_and_leaves_no_file() {
+    use penumbra::render::{DisplayMesh, MeshError, MeshSaveOptions, save_mesh_with};
+    use penumbra::scene::Spectrum;
+    let n = 5_000_000;
+    let mesh = DisplayMesh {
+        positions: (0..n)
+            .map(|i| DVec3::new(i as f64, (i % 7) as f64, (i % 13) as f64))
+            .collect(),
+        radiosity: (0..n).map(|i| Spectrum::splat((i % 5) as f64)).collect(),
+        triangles: (0..n as u32 - 2).map(|i| [i, i + 1, i + 2]).collect(),
+    };
+    let d = tempfile::tempdir().unwrap();
+    for (name, ascii) in [("m.ply", true), ("b.ply", false), ("m.glb", false)] {
+        let path = d.path().join(name);
+        let opts = MeshSaveOptions {
+            ply_ascii: ascii,
+            ..MeshSaveOptions::default()
+        };
+        check_cancels(
+            name,
+            Duration::from_millis(30),
+            |c| save_mesh_with(&mesh, &path, &opts, c),
+            |r| matches!(r, Err(MeshError::Cancelled(_))),
+        );
+        assert!(!path.exists(), "{name} was written");
+    }
+    assert!(
+        std::fs::read_dir(d.path()).unwrap().next().is_none(),
+        "{:?}",
+        std::fs::read_dir(d.path())
+            .unwrap()
+            .flatten()
+            .map(|e| e.path())
+            .collect::<Vec<_>>()
     );
 }
 

@@ -242,7 +242,7 @@ fn writing_outside_the_sandbox_or_over_the_script_is_refused() {
     let leftovers: Vec<_> = std::fs::read_dir(sb.scripts())
         .unwrap()
         .flatten()
-        .filter(|e| e.file_name().to_string_lossy().contains(".tmp-"))
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
         .collect();
     assert!(leftovers.is_empty());
 }
@@ -279,6 +279,21 @@ fn imports_are_confined_to_the_script_folder() {
     assert_msg(&e, "outside the script's folder");
     let e = sb.err(r#"import "/etc/passwd" as o;"#);
     assert_msg(&e, "outside the script's folder");
+    // Symlinks in the script's folder, to the module or to the folder
+    // above, lead outside too.
+    #[cfg(unix)]
+    {
+        std::os::unix::fs::symlink(
+            sb.dir.path().join("outside.rhai"),
+            sb.scripts().join("linked.rhai"),
+        )
+        .unwrap();
+        std::os::unix::fs::symlink(sb.dir.path(), sb.scripts().join("up")).unwrap();
+        for m in ["linked", "up/outside"] {
+            let e = sb.err(&format!("import \"{m}\" as o; o::f()"));
+            assert_msg(&e, "outside the script's folder");
+        }
+    }
     // A module next to the script is found, and beats the stdlib.
     std::fs::write(sb.scripts().join("mine.rhai"), "fn answer() { 42 }").unwrap();
     assert_eq!(
