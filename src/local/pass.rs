@@ -45,6 +45,11 @@ pub struct LocalOptions {
     pub adaptive_tolerance: Option<f64>,
     /// Most adaptive rounds.
     pub max_rounds: usize,
+    /// Most elements in all polygons' meshes together: past it the pass
+    /// stops with [`LocalError::TooManyElements`] rather than run out of
+    /// memory (a 4-million-polygon scene at 4,096 triangles each would
+    /// want terabytes).
+    pub max_elements: usize,
 }
 
 impl Default for LocalOptions {
@@ -55,9 +60,16 @@ impl Default for LocalOptions {
             mesh: MeshOptions::default(),
             adaptive_tolerance: Some(ADAPTIVE_TOLERANCE),
             max_rounds: 2,
+            max_elements: DEFAULT_MAX_ELEMENTS,
         }
     }
 }
+
+/// Default [`LocalOptions::max_elements`]: 8 million, about 1.3 GB of
+/// meshes and quadratic fields. The gallery at low accuracy has 330,221
+/// elements, which took 53 MB of peak memory beyond its global pass
+/// (160 bytes each).
+pub const DEFAULT_MAX_ELEMENTS: usize = 8_000_000;
 
 /// Default [`LocalOptions::adaptive_tolerance`], with two rounds by
 /// default ([`LocalOptions::max_rounds`]).
@@ -104,6 +116,15 @@ pub enum LocalError {
         expected: usize,
         /// Polygons covered.
         got: usize,
+    },
+    /// The meshes need more elements than [`LocalOptions::max_elements`].
+    #[error(
+        "the local pass needs more than {limit} elements; raise max_elements, or lower \
+         max_triangles, the global pass's accuracy or the discontinuity orders"
+    )]
+    TooManyElements {
+        /// The budget.
+        limit: usize,
     },
     /// An option is out of range.
     #[error("option `{name}`: {message}")]
@@ -210,6 +231,9 @@ pub fn local_pass(
         mesh: options.mesh,
     });
     let done = std::sync::atomic::AtomicUsize::new(0);
+    // Counts only grow, so once the running sum is past the budget the
+    // final one is too, whatever order the threads finish in.
+    let elements = std::sync::atomic::AtomicUsize::new(0);
     control.progress("local pass", 0, Some(n as u64));
     let results: Vec<(PolygonSolution, f64, f64, usize)> = (0..n)
         .into_par_iter()
@@ -224,10 +248,16 @@ pub fn local_pass(
                 &shader,
                 id,
                 control,
-            );
+            )?;
+            let k = r.0.mesh.len();
+            if elements.fetch_add(k, Ordering::Relaxed) + k > options.max_elements {
+                return Err(LocalError::TooManyElements {
+                    limit: options.max_elements,
+                });
+            }
             let d = done.fetch_add(1, Ordering::Relaxed) + 1;
             control.progress("local pass", d as u64, Some(n as u64));
-            r
+            Ok(r)
         })
         .collect::<Result<_, LocalError>>()?;
     let mut stats = LocalStats::default();

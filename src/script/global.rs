@@ -201,6 +201,12 @@ pub fn run_global(
     {
         ctx.warn(&w);
     }
+    // Not an error (lights may come later in a sweep), but nothing to see.
+    if !ctx.quiet() && scene.emitters().is_empty() {
+        ctx.warn(
+            "the scene has no emitter, so every radiosity and pixel is 0; give a polygon a material with `emission` (see s.emitters())",
+        );
+    }
     // Without discontinuity subdivision, segments would only cost time.
     let default = match opts.subdivision {
         Subdivision::Regular => DiscChoice::None,
@@ -313,7 +319,7 @@ pub fn register(engine: &mut Engine, ctx: &ScriptContext) {
     let c = ctx.clone();
     FuncRegistration::new("global_pass")
         .with_comments([
-            "/// Hierarchical radiosity with discontinuity subdivision: `global_pass(s, #{ accuracy: \"low\"/\"medium\"/\"high\", tolerance, min_area, subdivision: \"discontinuity\"/\"regular\", discontinuities: set or \"none\"/\"d0\"/\"all\", sources, cull_threshold, visibility_rays, max_nodes, max_links, max_iterations })`; every key optional. Without `discontinuities`, all orders are located from the primary sources (none for regular subdivision). Warns on stderr (once, not with `-q`) about coincident overlapping polygons (see `s.coincident_pairs()`).",
+            "/// Hierarchical radiosity with discontinuity subdivision: `global_pass(s, #{ accuracy: \"low\"/\"medium\"/\"high\", tolerance, min_area, subdivision: \"discontinuity\"/\"regular\", discontinuities: set or \"none\"/\"d0\"/\"all\", sources, cull_threshold, visibility_rays, max_nodes, max_links, max_iterations })`; every key optional. Without `discontinuities`, all orders are located from the primary sources (none for regular subdivision). Warns on stderr (once, not with `-q`) about coincident overlapping polygons (see `s.coincident_pairs()`) and about a scene with no emitter.",
         ])
         .with_params_info(["s: Scene", "options: Map", "GlobalSolution"])
         .register_into_engine(

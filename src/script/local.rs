@@ -57,6 +57,7 @@ pub const LOCAL_KEYS: &[&str] = &[
     "min_angle",
     "max_triangles",
     "max_area_fraction",
+    "max_elements",
 ];
 
 /// Largest `min_angle` accepted (degrees): above this Delaunay refinement
@@ -170,6 +171,14 @@ pub fn read_local_options(o: &Options, call: &str) -> RhaiResult<LocalOptions> {
             )));
         }
         l.mesh.max_triangles = usize::try_from(t).unwrap_or(usize::MAX);
+    }
+    if let Some(x) = o.int("max_elements")? {
+        if x < 1 {
+            return Err(runtime_error(format!(
+                "{call}: expected a positive integer for `max_elements`, got {x}"
+            )));
+        }
+        l.max_elements = usize::try_from(x).unwrap_or(usize::MAX);
     }
     if let Some(f) = o.number("max_area_fraction")? {
         if !(f > 0.0 && f <= 1.0) {
@@ -666,7 +675,7 @@ pub fn register(engine: &mut Engine, ctx: &ScriptContext) {
     let c = ctx.clone();
     FuncRegistration::new("local_pass")
         .with_comments([
-            "/// Reshades a discontinuity-conforming mesh of quadratic elements: `local_pass(g, #{ method: \"A\"/\"B\"/\"C\"/\"D\" (default D), discontinuities: set or \"none\"/\"d0\"/\"all\", adaptive (default true), adaptive_tolerance (relative, default 0.05), max_rounds (default 2), min_angle (degrees), max_triangles (per polygon), max_area_fraction })`; every key optional. Without `discontinuities` the global solution's set constrains the mesh.",
+            "/// Reshades a discontinuity-conforming mesh of quadratic elements: `local_pass(g, #{ method: \"A\"/\"B\"/\"C\"/\"D\" (default D), discontinuities: set or \"none\"/\"d0\"/\"all\", adaptive (default true), adaptive_tolerance (relative, default 0.05), max_rounds (default 2), min_angle (degrees), max_triangles (per polygon), max_area_fraction, max_elements (all polygons, default 8 million: past it the pass stops with an error) })`; every key optional. Without `discontinuities` the global solution's set constrains the mesh.",
         ])
         .with_params_info(["g: GlobalSolution", "options: Map", "LocalSolution"])
         .register_into_engine(

@@ -1077,6 +1077,7 @@ mod pass {
             },
             adaptive_tolerance: None,
             max_rounds: 1,
+            ..LocalOptions::default()
         }
     }
 

@@ -475,14 +475,15 @@ fn a_face_with_no_convex_piece_is_skipped_not_a_panic() {
     let obj = "v 0 0 0\nv 2 0 0\nv 1 2 0\nv 0 1 0\nv 0 0 99999909991\nv 1 0 1\n\
                f 2 2 6 5 4 3 2\nf 1 2 3\n";
     let r = std::panic::catch_unwind(|| load_obj_from_str(obj, None, "crash"));
-    let loaded = r.expect("no panic");
-    if let Ok(l) = loaded {
-        assert!(
-            l.polygons.iter().all(|p| p.vertices.len() >= 3),
-            "{:?}",
-            l.polygons
-        );
-    }
+    let l = r.expect("no panic").expect("the file loads");
+    assert_eq!(l.polygons.len(), 1, "{:?}", l.polygons);
+    assert!(
+        l.diagnostics.iter().any(|d| d.location == "crash:7"
+            && d.message.starts_with("face 0 is degenerate")
+            && d.message.ends_with(": skipped")),
+        "{:?}",
+        l.diagnostics
+    );
     let bytes = std::fs::read(
         Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("fuzz/corpus/obj_import/crash-0538890a4a015a9c651a6778d6237b95455fb937"),
@@ -491,6 +492,34 @@ fn a_face_with_no_convex_piece_is_skipped_not_a_panic() {
     let text = String::from_utf8_lossy(&bytes);
     let r = std::panic::catch_unwind(|| load_obj_from_str(&text, None, "crash"));
     assert!(r.is_ok(), "the fuzz input panicked");
+}
+
+/// A coordinate beyond f64's range reads as infinite: an error naming the
+/// face's line, the vertex's line and the value, not a scene with an
+/// infinite box.
+#[test]
+fn a_coordinate_beyond_the_range_of_f64_is_a_non_finite_vertex() {
+    let e = load_obj_from_str("v 1e400 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\n", None, "big").unwrap_err();
+    assert!(
+        matches!(
+            e,
+            ObjError::NonFinite {
+                line: 4,
+                face: 0,
+                vertex: 0,
+                vertex_line: 1,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    let msg = e.to_string();
+    assert!(
+        msg.starts_with("big:4: face 0: vertex 0 (defined on line 1) has a non-finite coordinate")
+            && msg.contains("inf")
+            && msg.ends_with("expected finite numbers"),
+        "{msg}"
+    );
 }
 
 // ---------------------------------------------------------------- scene level

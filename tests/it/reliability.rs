@@ -847,6 +847,114 @@ fn a_failed_atomic_write_leaves_neither_a_temp_file_nor_a_partial_target() {
 // ---------------------------------------------------------------------------
 // 4. Determinism of the whole pipeline.
 
+/// The binary, as users run it, with `RAYON_NUM_THREADS` 1 and 2: every
+/// number a script prints (discontinuity counts, hierarchy and mesh counts,
+/// global and local radiosity and bounds at sample points of every polygon,
+/// world coordinates of every display triangle) and the bytes of every
+/// file it writes (PNG and EXR of both passes, a polygon image, PLY binary
+/// and ASCII, GLB, CSV, a plot) are identical.
+#[test]
+fn the_binary_prints_and_writes_the_same_bytes_on_one_and_two_threads() {
+    let script = format!(
+        r#"{SMALL_SCENE_RHAI}
+s.add_prism([[0.2, 0, 0.2], [0.5, 0, 0.2], [0.3, 0, 0.5]], 0.6, grey);
+let d = discontinuities(s, #{{ orders: ["D0", "D1", "D2"] }});
+print(`segments ${{d.count()}} ${{d.count("D0")}} ${{d.count("D1")}} ${{d.count("D2")}}`);
+let g = global_pass(s, #{{ accuracy: "low", discontinuities: d }});
+let gs = g.stats();
+let m = local_pass(g, #{{ method: "C", discontinuities: d }});
+let ms = m.stats();
+print(`counts ${{ms.cdt_elements}} ${{ms.nodes}} ${{ms.shading_calls}} ${{ms.recomputed_form_factors}}`);
+let rows = [];
+for id in 0..s.polygon_count() {{
+    print(`avg ${{id}} ${{g.average_radiosity(id)}} leaves ${{g.leaves(id).len()}}`);
+    for t in m.triangles(id) {{
+        print(`tri ${{id}} ${{t.world}} ${{t.values}} ${{t.edges}}`);
+    }}
+    let c = s.polygon(id).centroid;
+    let pts = [c];
+    for v in s.polygon(id).vertices {{
+        pts.push([0.5 * (c[0] + v[0]), 0.5 * (c[1] + v[1]), 0.5 * (c[2] + v[2])]);
+    }}
+    for p in pts {{
+        let a = g.radiosity(id, p);
+        let b = m.radiosity(id, p);
+        let u = m.radiosity_bound(id, p);
+        print(`at ${{id}} ${{p}} ${{a}} ${{b}} ${{u}}`);
+        rows.push([id, a[0], b[0], u[0]]);
+    }}
+}}
+let cam = camera(#{{ eye: [1, 1.2, 3], target: [1, 0, 1], width: 48, height: 36 }});
+g.render(cam, #{{ samples: 2 }}).save(out_path("g.png"));
+g.render(cam, #{{ samples: 2, overlay: "leaves" }}).save(out_path("g.exr"));
+let r = m.render(cam, #{{ samples: 2, overlay: "discontinuities" }});
+r.save(out_path("m.png"));
+r.save(out_path("m.exr"));
+m.polygon_image(0, #{{ width: 32, height: 32, overlay: "mesh" }}).save(out_path("p.png"));
+m.save_mesh(out_path("m.ply"));
+m.save_mesh(out_path("a.ply"), #{{ ascii: true, subdivisions: 3 }});
+m.save_mesh(out_path("m.glb"));
+write_csv(out_path("s.csv"), ["id", "global", "local", "bound"], rows);
+plot(#{{ x: [1, 2, 3], y: [[gs.total_nodes, gs.leaf_nodes, gs.total_links]] }}).save(out_path("plot.png"));
+print(`global ${{gs.total_nodes}} ${{gs.leaf_nodes}} ${{gs.total_links}} ${{gs.iterations}} ${{gs.final_change}}`);
+"#
+    );
+    let sb = Sandbox::new();
+    let file = sb.write("det.rhai", &script);
+    let run = |threads: &str| {
+        let out = sb.root().join(format!("out{threads}"));
+        let o = Command::new(env!("CARGO_BIN_EXE_penumbra"))
+            .current_dir(sb.root())
+            .env("RAYON_NUM_THREADS", threads)
+            .arg("--quiet")
+            .arg("--out")
+            .arg(&out)
+            .arg("run")
+            .arg(&file)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let mut files: Vec<(String, Vec<u8>)> = std::fs::read_dir(&out)
+            .unwrap()
+            .flatten()
+            .map(|e| {
+                (
+                    e.file_name().to_string_lossy().to_string(),
+                    std::fs::read(e.path()).unwrap(),
+                )
+            })
+            .collect();
+        files.sort();
+        (String::from_utf8(o.stdout).unwrap(), files)
+    };
+    let (text1, files1) = run("1");
+    let (text2, files2) = run("2");
+    let names: Vec<&str> = files1.iter().map(|f| f.0.as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "a.ply", "g.exr", "g.png", "m.exr", "m.glb", "m.ply", "m.png", "p.png", "plot.png",
+            "s.csv"
+        ]
+    );
+    // Not vacuous: shadows, three orders, a mesh with triangles.
+    assert!(
+        text1.lines().filter(|l| l.starts_with("tri ")).count() > 50,
+        "{text1}"
+    );
+    assert!(
+        text1.lines().filter(|l| l.starts_with("at ")).count() > 40,
+        "{text1}"
+    );
+    for (l1, l2) in text1.lines().zip(text2.lines()) {
+        assert_eq!(l1, l2);
+    }
+    assert_eq!(text1.lines().count(), text2.lines().count());
+    for ((n1, b1), (_, b2)) in files1.iter().zip(&files2) {
+        assert!(b1 == b2, "{n1} differs between 1 and 2 threads");
+    }
+}
+
 #[test]
 fn whole_pipeline_gives_identical_bits_on_one_and_two_threads() {
     use penumbra::disc::{DiscontinuityOptions, locate};
@@ -993,6 +1101,32 @@ print(forced.triangles(0).len()); print(small.triangles(0).len()); print(big.tri
     ));
     assert_msg(&e, "max_triangles");
     assert_msg(&e, "expected an integer in 1..=");
+
+    // max_elements bounds all polygons' meshes together: the pass stops.
+    let pass = |max: &str| {
+        format!(
+            "{SMALL_SCENE_RHAI}let g = global_pass(s, #{{ accuracy: \"low\" }});
+let m = local_pass(g, #{{ max_elements: {max} }}); print(m.stats().cdt_elements);"
+        )
+    };
+    let all: usize = sb.run(&pass("1000000")).unwrap()[0].parse().unwrap();
+    assert!(all > 20, "{all}");
+    let e = sb.err(&pass(&(all - 1).to_string()));
+    assert_msg(
+        &e,
+        &format!(
+            "the local pass needs more than {} elements; raise max_elements",
+            all - 1
+        ),
+    );
+    assert_eq!(
+        sb.run(&pass(&all.to_string())).unwrap(),
+        vec![all.to_string()]
+    );
+    assert_msg(
+        &sb.err(&pass("0")),
+        "expected a positive integer for `max_elements`",
+    );
 
     // Images: width × height over max_image_pixels is refused before any
     // buffer is allocated (65536² would need 48 GB).

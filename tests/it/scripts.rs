@@ -462,6 +462,28 @@ fn coincident_quads_warn_once_on_stderr_unless_quiet() {
     assert!(!err.contains("warning:"), "--quiet printed {err:?}");
 }
 
+/// A scene without an emitter solves (a sweep may add the lights later),
+/// but the pass says why everything is black: one line however many
+/// passes run, none with `--quiet`.
+#[test]
+fn a_scene_without_an_emitter_warns_once_on_stderr_unless_quiet() {
+    let dark = "s.set_material(1, grey);";
+    let (code, err) = run_global_pass_cli(dark, false);
+    assert_eq!(code, 0, "{err}");
+    let warnings: Vec<&str> = err.lines().filter(|l| l.starts_with("warning:")).collect();
+    assert_eq!(
+        warnings,
+        [
+            "warning: the scene has no emitter, so every radiosity and pixel is 0; give a polygon \
+          a material with `emission` (see s.emitters())"
+        ],
+        "{err}"
+    );
+    let (code, err) = run_global_pass_cli(dark, true);
+    assert_eq!(code, 0, "{err}");
+    assert!(!err.contains("warning:"), "--quiet printed {err:?}");
+}
+
 #[test]
 fn bench_summary_prints_the_exhibit_stage_table() {
     // The exhibit room at low accuracy only (the gallery takes minutes).
