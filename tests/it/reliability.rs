@@ -821,6 +821,61 @@ fn penumbra_run_exits_130_on_ctrl_c_and_leaves_no_partial_files() {
     );
 }
 
+/// A real Ctrl-C (SIGINT) into `penumbra repl` during a long stage, as a
+/// user at a terminal sends it: the stage stops, the session reads on
+/// within a second, its variables intact, and the REPL exits normally.
+#[cfg(unix)]
+#[test]
+fn ctrl_c_in_the_repl_cancels_the_stage_and_keeps_the_session() {
+    use std::io::{BufRead, Write};
+    let sb = Sandbox::new();
+    let mut child = penumbra_cmd(sb.root())
+        .arg("repl")
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    let mut stdout = std::io::BufReader::new(child.stdout.take().unwrap());
+    writeln!(
+        stdin,
+        "let keep = 42; let s = scene_library(\"gallery\"); print(\"ready\");"
+    )
+    .unwrap();
+    writeln!(
+        stdin,
+        "let g = global_pass(s, #{{ accuracy: \"high\" }}); print(\"finished\");"
+    )
+    .unwrap();
+    stdin.flush().unwrap();
+    let mut line = String::new();
+    stdout.read_line(&mut line).unwrap();
+    assert_eq!(line.trim(), "ready");
+    std::thread::sleep(Duration::from_millis(500));
+    let sent = Instant::now();
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    writeln!(stdin, "print(`after ${{keep}} ${{s.polygon_count()}}`);").unwrap();
+    stdin.flush().unwrap();
+    line.clear();
+    stdout.read_line(&mut line).unwrap();
+    let lag = sent.elapsed();
+    assert_eq!(line.trim(), "after 42 1741", "the stage was not cancelled");
+    assert!(lag < Duration::from_secs(1), "back {lag:?} after Ctrl-C");
+    drop(stdin);
+    let status = child.wait().unwrap();
+    let mut err = String::new();
+    if let Some(mut e) = child.stderr.take() {
+        std::io::Read::read_to_string(&mut e, &mut err).unwrap();
+    }
+    assert!(status.success(), "{status:?}: {err}");
+    assert!(err.contains("cancelled"), "{err}");
+}
+
 #[test]
 fn a_failed_atomic_write_leaves_neither_a_temp_file_nor_a_partial_target() {
     use penumbra::script::files::write_atomic;
