@@ -92,6 +92,10 @@ struct Opts {
     /// Most pixels of one image (camera or polygon image) [default: 64 Mi].
     #[arg(long, value_name = "N", global = true)]
     max_image_pixels: Option<u64>,
+    /// Most memory the process may hold while a script runs, in MiB
+    /// (0 = unlimited) [default: 3/4 of physical memory].
+    #[arg(long, value_name = "MIB", global = true)]
+    max_memory: Option<u64>,
 }
 
 impl Opts {
@@ -110,6 +114,9 @@ impl Opts {
             max_map_size: self.max_map_size.unwrap_or(d.max_map_size),
             max_import_depth: self.max_import_depth.unwrap_or(d.max_import_depth),
             max_image_pixels: self.max_image_pixels.unwrap_or(d.max_image_pixels),
+            max_memory: self
+                .max_memory
+                .map_or(d.max_memory, |mib| mib.saturating_mul(1 << 20)),
             ..d
         }
     }

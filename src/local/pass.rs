@@ -232,7 +232,9 @@ pub fn local_pass(
     });
     let done = std::sync::atomic::AtomicUsize::new(0);
     // Counts only grow, so once the running sum is past the budget the
-    // final one is too, whatever order the threads finish in.
+    // final one is too, whatever order the threads finish in: whether the
+    // pass stops does not depend on the thread count (which error wins
+    // when several polygons fail may).
     let elements = std::sync::atomic::AtomicUsize::new(0);
     control.progress("local pass", 0, Some(n as u64));
     let results: Vec<(PolygonSolution, f64, f64, usize)> = (0..n)

@@ -206,7 +206,9 @@ pub fn save_mesh_with(
         ply_binary(mesh, &colours, control)?
     };
     atomic_write_with(path, &bytes, control).map_err(|e| {
-        if control.is_cancelled() {
+        // Only the write's own stop is a cancellation; a disk that fills
+        // after Ctrl-C is still reported as such.
+        if e.kind() == std::io::ErrorKind::Interrupted && control.is_cancelled() {
             MeshError::Cancelled(Cancelled)
         } else {
             MeshError::Write {

@@ -224,7 +224,8 @@ pub enum SceneError {
          triangles around one vertex"
     )]
     TooManyCoincident {
-        /// What ran over: "overlapping pairs" or "pair tests".
+        /// What ran over: "overlapping pairs", "pair tests" or "vertex
+        /// pairs".
         what: &'static str,
         /// The budget.
         limit: usize,
@@ -292,6 +293,17 @@ pub const COINCIDENT_PAIRS_BASE: usize = 100_000;
 pub const COINCIDENT_TESTS_PER_POLYGON: usize = 64;
 /// See [`COINCIDENT_TESTS_PER_POLYGON`].
 pub const COINCIDENT_TESTS_BASE: usize = 200_000_000;
+/// Vertex pairs (one polygon's edge against another's vertex, in the
+/// separating-axis test and in clipping) one search may visit: this many
+/// per polygon, plus [`COINCIDENT_VERTEX_PAIRS_BASE`]. A pair of quads
+/// costs 32, so only piles of polygons of many vertices use this up
+/// (180 copies of a 1,000-vertex disc would take 3.2·10¹⁰, about 16 s).
+pub const COINCIDENT_VERTEX_PAIRS_PER_POLYGON: usize = 1024;
+/// See [`COINCIDENT_VERTEX_PAIRS_PER_POLYGON`]: about 2 s.
+pub const COINCIDENT_VERTEX_PAIRS_BASE: usize = 4_000_000_000;
+/// Vertex pairs ([`COINCIDENT_VERTEX_PAIRS_BASE`]) between two checks of
+/// the control in a coincident search, a few milliseconds.
+const CANCEL_CHECK_VERTEX_PAIRS: usize = 1 << 22;
 
 /// Most rounds of [`Scene::stack_coincident`] (a stack of this many
 /// coincident polygons; deeper ones keep z-fighting).
@@ -363,8 +375,9 @@ impl Scene {
     /// costs only the warning. Within a plane a grid of about one cell per
     /// polygon finds the pairs whose bounds overlap, so a tiled floor costs
     /// a few tests per tile; polygons piled on one another cost a test per
-    /// pair, and past the budgets of [`COINCIDENT_PAIRS_PER_POLYGON`] and
-    /// [`COINCIDENT_TESTS_PER_POLYGON`] the search fails with
+    /// pair, and past the budgets of [`COINCIDENT_PAIRS_PER_POLYGON`],
+    /// [`COINCIDENT_TESTS_PER_POLYGON`] and
+    /// [`COINCIDENT_VERTEX_PAIRS_PER_POLYGON`] the search fails with
     /// [`SceneError::TooManyCoincident`].
     ///
     /// The outcome of the last search [`Scene::stack_coincident`] made is
@@ -377,8 +390,10 @@ impl Scene {
     }
 
     /// [`Scene::coincident_overlaps`], checking `control` every
-    /// [`CANCEL_CHECK_TESTS`] pair tests: a search that runs to its budget
-    /// makes 2·10⁸ of them, about 5 s.
+    /// [`CANCEL_CHECK_TESTS`] pair tests and every few million vertex
+    /// pairs of separating-axis tests and clips: a search that runs to a
+    /// budget takes 2–5 s (2·10⁸ pair tests of a fan's triangles, or
+    /// 4·10⁹ vertex pairs of piled 1,000-vertex discs).
     pub fn coincident_overlaps_with(
         &self,
         control: &Control,
@@ -446,6 +461,11 @@ impl Scene {
                 .saturating_add(COINCIDENT_TESTS_PER_POLYGON.saturating_mul(self.polygons.len())),
             max_clipped: COINCIDENT_PAIRS_BASE
                 .saturating_add(COINCIDENT_PAIRS_PER_POLYGON.saturating_mul(self.polygons.len())),
+            vertex_pairs: 0,
+            next_check: CANCEL_CHECK_VERTEX_PAIRS,
+            max_vertex_pairs: COINCIDENT_VERTEX_PAIRS_BASE.saturating_add(
+                COINCIDENT_VERTEX_PAIRS_PER_POLYGON.saturating_mul(self.polygons.len()),
+            ),
             pairs: Vec::new(),
             flat: vec![ConvexPolygon2::new(Vec::new()); self.polygons.len()],
             control,
@@ -469,8 +489,10 @@ impl Scene {
     /// it is covered and the light on the overlap is counted once. Returns
     /// how many pairs were stacked; they are added to [`Scene::stacked`].
     /// A search over its budget ([`SceneError::TooManyCoincident`]) stops
-    /// the stacking with a note in [`Scene::diagnostics`]: the scene stays
-    /// usable, its remaining pairs z-fighting.
+    /// the stacking with a note in [`Scene::diagnostics`] (once per
+    /// geometry: stacking again what was not changed since uses the kept
+    /// outcome and adds no second note): the scene stays usable, its
+    /// remaining pairs z-fighting.
     ///
     /// Order is the user's way to say which is on top. A covered emitter
     /// keeps emitting; its light beneath the cover reaches only the
@@ -490,7 +512,9 @@ impl Scene {
     /// [`Scene::stack_coincident`], checking `control` as
     /// [`Scene::coincident_overlaps_with`] does. Cancelled, it leaves the
     /// rounds already stacked in place and the scene still pending
-    /// ([`Scene::stack_pending`]), so the next call goes on from there.
+    /// ([`Scene::stack_pending`]); the next call stacks what is left (with
+    /// a lift taken from the lifted scene's size, which differs by about
+    /// 1e-6, and a fresh count of rounds).
     pub fn stack_coincident_with(&mut self, control: &Control) -> Result<usize, Cancelled> {
         self.stack_pending = false;
         let lift = STACK_LIFT * self.size();
@@ -649,6 +673,12 @@ struct PairSearch<'a> {
     clipped: usize,
     max_tests: usize,
     max_clipped: usize,
+    /// Work done by the separating-axis tests and clips, in vertex pairs:
+    /// a test's cost grows with both polygons' vertex counts.
+    vertex_pairs: usize,
+    /// `vertex_pairs` at which the control is next checked.
+    next_check: usize,
+    max_vertex_pairs: usize,
     pairs: Vec<(PolygonId, PolygonId)>,
     /// Per polygon of the plane being searched, its outline in the frame of
     /// the plane's first polygon: the separating-axis test's input, made
@@ -719,6 +749,23 @@ impl PairSearch<'_> {
         Ok(())
     }
 
+    /// Counts `work` vertex pairs: `Err(Some(Cancelled))` when the user
+    /// cancelled (checked every [`CANCEL_CHECK_VERTEX_PAIRS`]), `Err(None)`
+    /// past the budget.
+    fn spend(&mut self, work: usize) -> Result<(), Option<SearchStop>> {
+        self.vertex_pairs = self.vertex_pairs.saturating_add(work);
+        if self.vertex_pairs >= self.next_check {
+            self.next_check = self.vertex_pairs.saturating_add(CANCEL_CHECK_VERTEX_PAIRS);
+            if self.control.is_cancelled() {
+                return Err(Some(SearchStop::Cancelled));
+            }
+        }
+        if self.vertex_pairs > self.max_vertex_pairs {
+            return Err(None);
+        }
+        Ok(())
+    }
+
     /// Tests polygons `i` and `j` of one plane. A pair found in a grid cell
     /// is tested only in the cell holding the lower corner of the two
     /// boxes' intersection: both boxes cover that cell whenever their
@@ -758,6 +805,9 @@ impl PairSearch<'_> {
         }
         // Boxes overlap for most pairs of a fan's triangles, which all
         // hold its centre; their interiors do not.
+        let work = 2 * self.flat[i].points.len() * self.flat[j].points.len();
+        self.spend(work)
+            .map_err(|e| e.unwrap_or_else(|| too_many("vertex pairs", self.max_vertex_pairs)))?;
         if !self.flat[i].interiors_overlap(&self.flat[j], self.eps) {
             return Ok(());
         }
@@ -765,6 +815,8 @@ impl PairSearch<'_> {
         if self.clipped > self.max_clipped {
             return Err(too_many("overlapping pairs", self.max_clipped));
         }
+        self.spend(work)
+            .map_err(|e| e.unwrap_or_else(|| too_many("vertex pairs", self.max_vertex_pairs)))?;
         let (a, b) = (&self.scene.polygons[i], &self.scene.polygons[j]);
         if overlap_area(a, ring_in(a, b), self.eps) > 1e-6 * a.area.min(b.area) {
             self.pairs.push((i.min(j), i.max(j)));

@@ -174,6 +174,8 @@ fn describe(e: &EvalAltResult) -> String {
         EvalAltResult::ErrorStackOverflow(_) => {
             "too many nested function calls (runaway recursion? raise it with --max-call-levels)".into()
         }
+        // The memory check's message ([`super::Limits::check_memory`]).
+        EvalAltResult::ErrorTerminated(token, _) if token.is_string() => token.to_string(),
         EvalAltResult::ErrorDataTooLarge(what, _) => {
             format!("{what} exceeds the sandbox limit (see --max-string-size, --max-array-size, --max-map-size)")
         }

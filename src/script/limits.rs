@@ -37,6 +37,41 @@ pub struct Limits {
     /// Stack reserved for the thread that runs scripts (bytes): Rhai
     /// recurses on the native stack, so deep call levels need room.
     pub stack_size: usize,
+    /// Most resident memory of the process while a script runs (bytes;
+    /// 0 = unlimited), checked every [`MEMORY_CHECK_OPERATIONS`] script
+    /// operations: a net under Rhai's size limits, which an index
+    /// assignment into a map (`m[k] = v`) escapes (rhai 1.27 checks the
+    /// value assigned, not the map: 2 million entries grew 154 MB past a
+    /// 1-million-entry limit). Stages are held to their own budgets.
+    pub max_memory: u64,
+}
+
+/// Script operations between two memory checks ([`Limits::max_memory`]);
+/// reading `/proc/self/status` costs some 10 µs, about 1 % of the time
+/// Rhai takes for this many operations.
+pub const MEMORY_CHECK_OPERATIONS: u64 = 1 << 16;
+
+/// Three quarters of the machine's physical memory (Linux), or 0 (no
+/// limit) where it cannot be read.
+pub fn default_max_memory() -> u64 {
+    proc_kib("/proc/meminfo", "MemTotal:").map_or(0, |kib| kib * 1024 / 4 * 3)
+}
+
+/// The process's resident memory in bytes (Linux), or `None`.
+pub fn resident_bytes() -> Option<u64> {
+    proc_kib("/proc/self/status", "VmRSS:").map(|kib| kib * 1024)
+}
+
+/// The `key` line of a `/proc` file, `key   N kB`, as N.
+fn proc_kib(path: &str, key: &str) -> Option<u64> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let line = text.lines().find(|l| l.starts_with(key))?;
+    line[key.len()..]
+        .trim()
+        .trim_end_matches("kB")
+        .trim()
+        .parse()
+        .ok()
 }
 
 impl Default for Limits {
@@ -53,6 +88,7 @@ impl Default for Limits {
             max_import_depth: 32,
             max_image_pixels: 64 * 1024 * 1024,
             stack_size: 256 * 1024 * 1024,
+            max_memory: default_max_memory(),
         }
     }
 }
@@ -70,6 +106,22 @@ impl Limits {
             ));
         }
         Ok(())
+    }
+
+    /// `Some(message)` when the process holds more than
+    /// [`Limits::max_memory`]; read every [`MEMORY_CHECK_OPERATIONS`].
+    pub fn check_memory(&self, operations: u64) -> Option<String> {
+        if self.max_memory == 0 || !operations.is_multiple_of(MEMORY_CHECK_OPERATIONS) {
+            return None;
+        }
+        let used = resident_bytes()?;
+        (used > self.max_memory).then(|| {
+            format!(
+                "the run holds {} MiB, more than the sandbox limit of {} MiB (a runaway map or array? raise it with --max-memory)",
+                used.div_ceil(1 << 20),
+                self.max_memory >> 20
+            )
+        })
     }
 
     /// Installs the limits on `engine`.

@@ -254,10 +254,12 @@ pub fn create_engine(ctx: &ScriptContext) -> Engine {
         .set_strict_variables(true)
         .set_fail_on_invalid_map_property(true);
     let control = ctx.control().clone();
-    engine.on_progress(move |_| {
-        control
-            .is_cancelled()
-            .then(|| Dynamic::from(error::CANCELLED_TOKEN))
+    let limits = ctx.limits().clone();
+    engine.on_progress(move |operations| {
+        if control.is_cancelled() {
+            return Some(Dynamic::from(error::CANCELLED_TOKEN));
+        }
+        limits.check_memory(operations).map(Dynamic::from)
     });
     let out = ctx.clone();
     engine.on_print(move |s| out.print(s));

@@ -538,14 +538,15 @@ fn every_file_binding_is_covered() {
     // saved by the image `save`. A new site means a new binding to add to
     // READERS/WRITERS above, then to this count.
     assert_eq!(sites.len(), 5, "file-touching call sites: {sites:?}");
-    // The only other accesses: `run_file` and `check_file` in mod.rs read
-    // the script named on the command line, not a path a script chose.
+    // The only other accesses: the memory check in limits.rs reads fixed
+    // `/proc` files, and `run_file` and `check_file` in mod.rs read the
+    // script named on the command line, not a path a script chose.
     assert_eq!(
         own_reads
             .iter()
             .map(|s| s.split(':').next().unwrap())
             .collect::<Vec<_>>(),
-        vec!["mod.rs", "mod.rs"],
+        vec!["limits.rs", "mod.rs", "mod.rs"],
         "file access outside the sandbox helpers: {own_reads:?}"
     );
 }
@@ -644,6 +645,14 @@ fn command_line_flags_change_the_limits() {
             "100",
             "camera(#{ eye: [0, 0, 1], target: [0, 0, 0], width: 20, height: 20 });",
             "more than the sandbox limit of 100",
+        ),
+        // Index assignment into a map escapes Rhai's map size limit; the
+        // memory check (every 65,536 operations) catches the growth.
+        (
+            "--max-memory",
+            "64",
+            "let m = #{}; for i in 0..400000 { m[`k${i}`] = blob(100); }",
+            "MiB, more than the sandbox limit of 64 MiB (a runaway map or array? raise it with --max-memory)",
         ),
     ];
     for (i, (flag, value, src, needle)) in cases.iter().enumerate() {
@@ -985,6 +994,8 @@ print(`global ${{gs.total_nodes}} ${{gs.leaf_nodes}} ${{gs.total_links}} ${{gs.i
     let (text1, files1) = run("1");
     let (text2, files2) = run("2");
     let names: Vec<&str> = files1.iter().map(|f| f.0.as_str()).collect();
+    let names2: Vec<&str> = files2.iter().map(|f| f.0.as_str()).collect();
+    assert_eq!(names, names2);
     assert_eq!(
         names,
         [
@@ -1731,6 +1742,44 @@ fn cancelling_the_coincident_search_and_the_import_returns_within_a_second() {
         |r| matches!(r, Err(e) if e.kind == ErrorKind::Cancelled),
     );
     assert!(!sb.out().join("after.txt").exists());
+}
+
+/// Copies of a 1,000-vertex disc in one plane: each pair costs 10⁶ vertex
+/// pairs to test and as many to clip, so the search must check the flag
+/// by work done, not by pairs tested (40 copies are 780 pairs, far below
+/// the 65,536 tests between checks), and a pile of 60 runs over the
+/// vertex-pair budget with a note instead of for minutes.
+#[test]
+fn the_coincident_search_of_many_vertex_polygons_is_cancellable_and_bounded() {
+    use penumbra::scene::{Material, Scene, Spectrum};
+    let disc: Vec<DVec3> = (0..1000)
+        .map(|k| {
+            let a = std::f64::consts::TAU * k as f64 / 1000.0;
+            DVec3::new(a.cos(), 0.0, -a.sin())
+        })
+        .collect();
+    let pile = |n: usize| {
+        let mut s = Scene::new();
+        for _ in 0..n {
+            s.add_polygon(&disc, Material::diffuse(Spectrum::splat(0.5)))
+                .unwrap();
+        }
+        s
+    };
+    let forty = pile(40);
+    check_cancels(
+        "search of 40 discs",
+        Duration::from_millis(200),
+        |c| forty.coincident_overlaps_with(c),
+        |r| r.is_err(),
+    );
+    let started = Instant::now();
+    let e = pile(60).coincident_overlaps().unwrap_err().to_string();
+    eprintln!("60 discs: {:?} to the budget", started.elapsed());
+    assert!(
+        e.contains("vertex pairs among coincident polygons in one plane"),
+        "{e}"
+    );
 }
 
 /// An export of millions of triangles (16 Mi as ASCII PLY took 21 s, as

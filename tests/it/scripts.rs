@@ -337,6 +337,19 @@ fn huge_strings_arrays_and_maps_are_refused() {
         )
         .unwrap_err();
     assert_msg(&e, "exceeds the sandbox limit");
+    // One call asking for 100 GB at once, a blob doubled, a padded string:
+    // refused with the limits named, nothing allocated. (A map grown by
+    // index assignment escapes Rhai's check: the memory limit catches it,
+    // `reliability::command_line_flags_change_the_limits`.)
+    for src in [
+        "let b = blob(100000000000);",
+        "let c = blob(1000); for i in 0..40 { c += c; }",
+        r#"let s = " ".pad(100000000000, "x");"#,
+    ] {
+        let e = sb.err(src);
+        assert_msg(&e, "exceeds the sandbox limit");
+        assert_msg(&e, "--max-string-size, --max-array-size, --max-map-size");
+    }
 }
 
 #[test]
