@@ -46,9 +46,10 @@ pub struct Limits {
     pub max_memory: u64,
 }
 
-/// Script operations between two memory checks ([`Limits::max_memory`]);
-/// reading `/proc/self/status` costs some 10 µs, about 1 % of the time
-/// Rhai takes for this many operations.
+/// Script operations between two memory checks ([`Limits::max_memory`]).
+/// The reads of `/proc/self/status` cost nothing measurable: a loop of
+/// 60 million operations ran 4.02–4.16 s with them and 4.18–4.32 s
+/// without (2 cores, beside a fuzzer).
 pub const MEMORY_CHECK_OPERATIONS: u64 = 1 << 16;
 
 /// Three quarters of the machine's physical memory (Linux), or 0 (no

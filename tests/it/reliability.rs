@@ -1744,6 +1744,38 @@ fn cancelling_the_coincident_search_and_the_import_returns_within_a_second() {
     assert!(!sb.out().join("after.txt").exists());
 }
 
+/// A polygon image (the in-plane view of `m.polygon_image`) of 4 Mpixel at
+/// 16 samples, shaded from the global solution, stops within a second.
+#[test]
+fn cancelling_a_polygon_image_returns_within_a_second() {
+    use penumbra::render::{PlaneOptions, RenderError, RenderOptions, polygon_image};
+    let (scene, _, _, g) = exhibit_solution();
+    let opts = PlaneOptions {
+        width: 2000,
+        height: 2000,
+        render: RenderOptions {
+            samples_per_pixel: 16,
+            ..RenderOptions::default()
+        },
+        ..PlaneOptions::default()
+    };
+    check_cancels(
+        "polygon image",
+        Duration::from_millis(200),
+        |c| {
+            polygon_image(
+                &scene,
+                0,
+                &opts,
+                |id, x| g.radiosity(id, x).unwrap_or_default(),
+                &[],
+                c,
+            )
+        },
+        |r| matches!(r, Err(RenderError::Cancelled(_))),
+    );
+}
+
 /// Copies of a 1,000-vertex disc in one plane: each pair costs 10⁶ vertex
 /// pairs to test and as many to clip, so the search must check the flag
 /// by work done, not by pairs tested (40 copies are 780 pairs, far below
