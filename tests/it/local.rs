@@ -732,6 +732,19 @@ fn arb_class() -> impl Strategy<Value = EdgeClass> {
     ]
 }
 
+/// Random segments, crossing one another, the outline and each other's
+/// ends at random: item 3's "every constraint is in the CDT".
+fn arb_plain_constraints() -> impl Strategy<Value = Vec<MeshConstraint>> {
+    prop::collection::vec(
+        (arb_point(), arb_point(), arb_class()).prop_map(|(a, b, class)| MeshConstraint {
+            a,
+            b,
+            class,
+        }),
+        0..14,
+    )
+}
+
 /// Random segments, plus near-copies of some of them (shifted by ~1e-12,
 /// or a sub-piece of one: near-coincident and overlapping).
 fn arb_constraints() -> impl Strategy<Value = Vec<MeshConstraint>> {
@@ -786,6 +799,23 @@ proptest! {
     // at the snapped end, and `locate` of a sliver's centroid returns its
     // neighbour (the barycentric check in `check_mesh`); harmless for
     // shading, so ignored. Run with `--ignored` while fixing.
+    // Run by default: every constraint inside the polygon is a union of
+    // mesh edges, and the mesh covers the polygon exactly.
+    #[test]
+    fn every_random_constraint_is_a_union_of_mesh_edges(
+        cs in arb_plain_constraints(),
+        pts in prop::collection::vec(arb_point(), 0..8),
+    ) {
+        let o = square(1.0);
+        let opts = MeshOptions { max_triangles: 3000, ..Default::default() };
+        let m = build_mesh(&o, &cs, &pts, &opts).unwrap();
+        check_mesh(&m, &o);
+        prop_assert_eq!(m.stats.lost_pieces, 0);
+        for c in &cs {
+            check_constraint_covered(&m, &o, c);
+        }
+    }
+
     #[test]
     #[ignore]
     fn random_constraints_are_unions_of_mesh_edges(
