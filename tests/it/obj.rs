@@ -494,6 +494,52 @@ fn a_face_with_no_convex_piece_is_skipped_not_a_panic() {
     assert!(r.is_ok(), "the fuzz input panicked");
 }
 
+/// Malformed and truncated MTL statements: each an error naming the MTL
+/// file, its line and what was expected (not only "no panic").
+#[test]
+fn malformed_mtl_statements_name_the_line_and_what_was_expected() {
+    let obj = "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 0 1\nusemtl a\nf 1 2 3\n";
+    let cases = [
+        (
+            "newmtl a\nKd 0.5 0.5\n",
+            "x.mtl:2: `Kd` expects three numbers `r g b` or one grey value, got `0.5 0.5`",
+        ),
+        (
+            "newmtl a\nKd x y z\n",
+            "x.mtl:2: `Kd` expects three numbers `r g b` or one grey value, got `x y z`",
+        ),
+        (
+            "newmtl a\nKe 1 1\n",
+            "x.mtl:2: `Ke` expects three numbers `r g b` or one grey value, got `1 1`",
+        ),
+        (
+            "newmtl a\nKd 0.5 0.5 0.5 0.5\n",
+            "x.mtl:2: `Kd` expects three numbers",
+        ),
+        (
+            "newmtl\nKd 0.5 0.5 0.5\n",
+            "x.mtl:1: expected `newmtl <material name>`",
+        ),
+        (
+            "Kd 0.5 0.5 0.5\n",
+            "x.mtl:1: `Kd` before any `newmtl`; expected `newmtl <name>` first",
+        ),
+        (
+            "newmtl a\nKd 1 0.5 0.5\n",
+            "x.mtl:2: material `a`: reflectance channel 0 is 1; expected a value in [0, 1)",
+        ),
+    ];
+    for (mtl, want) in cases {
+        let e = load_obj_from_str(obj, Some(mtl), "x")
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with(want), "{mtl:?}: {e}");
+    }
+    // A grey value alone is a colour; the file loads.
+    let s = load_obj_from_str(obj, Some("newmtl a\nKd 0.5\n"), "x").unwrap();
+    assert_eq!(s.polygons[0].material.reflectance, Spectrum::splat(0.5));
+}
+
 /// A coordinate beyond f64's range reads as infinite: an error naming the
 /// face's line, the vertex's line and the value, not a scene with an
 /// infinite box.
