@@ -1677,21 +1677,6 @@ fn cancelling_a_render_returns_within_a_second() {
     );
 }
 
-/// An OBJ disc of `n` fan triangles around its centre (a cylinder's cap):
-/// at 20,000 the coincident search tests 2·10⁸ pairs of boxes, about 4 s,
-/// before its budget stops it.
-fn fan_obj(n: usize) -> String {
-    let mut obj = String::from("v 0 0 0\n");
-    for k in 0..n {
-        let a = std::f64::consts::TAU * k as f64 / n as f64;
-        obj.push_str(&format!("v {} 0 {}\n", a.cos(), -a.sin()));
-    }
-    for k in 0..n {
-        obj.push_str(&format!("f 1 {} {}\n", 2 + k, 2 + (k + 1) % n));
-    }
-    obj
-}
-
 /// The coincident search, the stacking that runs it, the OBJ import that
 /// stacks and a script's `load_obj` each stop within a second of the flag;
 /// cancelled stacking leaves the scene pending, and a later call finishes it.
@@ -1699,9 +1684,10 @@ fn fan_obj(n: usize) -> String {
 fn cancelling_the_coincident_search_and_the_import_returns_within_a_second() {
     use penumbra::scene::obj::{ObjError, load_obj_with};
     let sb = Sandbox::new();
-    let file = sb.write("fan.obj", &fan_obj(20_000));
+    let file = sb.write("fan.obj", &crate::scenes::fan_obj(20_000));
     let mut fan =
-        penumbra::scene::obj::load_obj_from_str(&fan_obj(20_000), None, "fan.obj").unwrap();
+        penumbra::scene::obj::load_obj_from_str(&crate::scenes::fan_obj(20_000), None, "fan.obj")
+            .unwrap();
     // Loading searched and kept the outcome; a moved vertex needs a search.
     fan.polygons[0].vertices[1].x += 1e-3;
     check_cancels(

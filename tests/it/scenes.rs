@@ -535,14 +535,7 @@ fn a_pile_of_coincident_copies_is_refused_not_an_out_of_memory() {
 #[test]
 fn a_fan_of_thin_triangles_is_not_a_pile_of_coincident_copies() {
     let n = 3_000;
-    let mut obj = String::from("v 0 0 0\n");
-    for k in 0..n {
-        let a = std::f64::consts::TAU * k as f64 / n as f64;
-        obj.push_str(&format!("v {} 0 {}\n", a.cos(), -a.sin()));
-    }
-    for k in 0..n {
-        obj.push_str(&format!("f 1 {} {}\n", 2 + k, 2 + (k + 1) % n));
-    }
+    let obj = fan_obj(n);
     let scene = penumbra::scene::obj::load_obj_from_str(&obj, None, "fan.obj").unwrap();
     assert_eq!(scene.polygons.len(), n);
     assert!(scene.coincident_overlaps().unwrap().is_empty());
@@ -610,4 +603,19 @@ fn a_kept_coincident_search_is_dropped_when_the_geometry_changes() {
     // Stacked again (the pair was recorded once), it is clear again.
     assert_eq!(s.stack_coincident(), 0);
     assert!(s.coincident_overlaps().unwrap().is_empty());
+}
+
+/// An OBJ disc of `n` fan triangles around its centre (a cylinder's cap):
+/// at 20,000 the coincident search tests 2·10⁸ pairs of boxes, about 4 s,
+/// before its budget stops it.
+pub(crate) fn fan_obj(n: usize) -> String {
+    let mut obj = String::from("v 0 0 0\n");
+    for k in 0..n {
+        let a = std::f64::consts::TAU * k as f64 / n as f64;
+        obj.push_str(&format!("v {} 0 {}\n", a.cos(), -a.sin()));
+    }
+    for k in 0..n {
+        obj.push_str(&format!("f 1 {} {}\n", 2 + k, 2 + (k + 1) % n));
+    }
+    obj
 }
