@@ -531,7 +531,18 @@ fn check_mesh(mesh: &PolygonMesh, outline: &ConvexPolygon2) {
         let [a, b, c] = mesh.triangle_points(t);
         let (found, bary) = mesh.locate((a + b + c) / 3.0).expect("centroid located");
         assert_eq!(found, t);
-        assert!(bary.iter().all(|&w| (w - 1.0 / 3.0).abs() < 1e-9));
+        // Barycentrics of a tiny triangle far from the origin lose digits:
+        // the rounding of its corners (~eps * size) over its heights.
+        let longest = [a - b, b - c, c - a]
+            .iter()
+            .map(|e| e.length())
+            .fold(0.0, f64::max);
+        let bary_tol =
+            1e-12 + 64.0 * f64::EPSILON * outline.size() * longest / (2.0 * mesh.triangle_area(t));
+        assert!(
+            bary.iter().all(|&w| (w - 1.0 / 3.0).abs() < bary_tol),
+            "triangle {t}: centroid barycentrics {bary:?}, tolerance {bary_tol:e}"
+        );
     }
     let rel = (mesh.area() - outline.area()).abs() / outline.area();
     assert!(rel < 1e-9, "area {} vs {}", mesh.area(), outline.area());
@@ -551,12 +562,23 @@ fn check_constraint_covered(mesh: &PolygonMesh, outline: &ConvexPolygon2, c: &Me
         return;
     }
     let dir = (b - a) / len;
+    // The mesh clips against the outline grown by its snap tolerance and
+    // then snaps the end onto the outline: at a grazing angle that end lies
+    // up to snap/sin(angle) past the exact clip along the constraint, while
+    // staying within the snap tolerance of it. So edges are matched
+    // against the constraint clipped to the outline grown by `tol`.
+    let (e0, e1) = outline.clip_segment(c.a, c.b, tol).unwrap_or((t0, t1));
+    let (ea, eb) = (c.a + (c.b - c.a) * e0, c.a + (c.b - c.a) * e1);
     let mut spans: Vec<(f64, f64)> = Vec::new();
     for t in 0..mesh.len() {
         let p = mesh.triangle_points(t);
         for i in 0..3 {
             let (u, v) = (p[i], p[(i + 1) % 3]);
-            if seg_dist(u, a, b) <= tol && seg_dist(v, a, b) <= tol {
+            // Lying on the constraint means near it at both ends and
+            // parallel to it: near a crossing, a rung from the other
+            // constraint to this one can be shorter than `tol`.
+            let along = (v - u).perp_dot(dir).abs() <= 1e-2 * (v - u).length();
+            if along && seg_dist(u, ea, eb) <= tol && seg_dist(v, ea, eb) <= tol {
                 assert!(
                     mesh.edge_class[t][i] <= c.class,
                     "edge on a {:?} constraint has class {:?}",
@@ -582,6 +604,62 @@ fn check_constraint_covered(mesh: &PolygonMesh, outline: &ConvexPolygon2, c: &Me
 
 fn d(x: f64, y: f64) -> DVec2 {
     DVec2::new(x, y)
+}
+
+/// The cases on which the random-constraint property once failed, each a
+/// fault of the checker: (1) a rung 1.3e-7 long from a vertex of one
+/// constraint to the other, 1.7e-6 from their 16° crossing, was taken as
+/// lying on the second (both ends within tolerance); (2) a constraint
+/// grazing the outline at 0.18° has its end snapped onto the outline
+/// 1.4e-9 off it but 4.5e-7 past the exact clip along it; (3) two
+/// constraints crossing at 3° within 3e-6 of the outline leave triangles
+/// of area 1e-14 whose centroid barycentrics are only good to ~1e-9.
+#[test]
+fn constraint_checker_cases_found_by_the_property() {
+    let o = square(1.0);
+    let d0 = |a: DVec2, b: DVec2| MeshConstraint {
+        a,
+        b,
+        class: EdgeClass::D0,
+    };
+    let cases = [
+        vec![
+            d0(
+                d(-0.1165426022456089, 0.28067511092541625),
+                d(0.8717732199779888, 0.24558955662622522),
+            ),
+            d0(
+                d(0.46046690848274235, 0.2601915476949148),
+                d(1.2556280387163365, 0.0),
+            ),
+        ],
+        vec![d0(
+            d(1.1600545185355582, 0.9988224940145763),
+            d(0.0, 1.0024413781493147),
+        )],
+        vec![
+            d0(
+                d(1.1404903313901558, 0.704867907434603),
+                d(-0.2720457310339106, 1.1434964651640842),
+            ),
+            d0(
+                d(1.0383784223737134, 0.7346015582826231),
+                d(-0.024448937102198712, 1.1193169183099072),
+            ),
+        ],
+    ];
+    let opts = MeshOptions {
+        max_triangles: 3000,
+        ..Default::default()
+    };
+    for cs in &cases {
+        let m = build_mesh(&o, cs, &[], &opts).unwrap();
+        check_mesh(&m, &o);
+        assert_eq!(m.stats.lost_pieces, 0);
+        for c in cs {
+            check_constraint_covered(&m, &o, c);
+        }
+    }
 }
 
 #[test]
@@ -791,23 +869,11 @@ fn arb_constraints() -> impl Strategy<Value = Vec<MeshConstraint>> {
 proptest! {
     #![proptest_config(ProptestConfig { cases: 64, .. ProptestConfig::default() })]
 
-    // The cases saved in tests/proptest-regressions/local.txt (a constraint
-    // ending on the outline next to a 1e-12-shifted copy ending just outside
-    // it) used to leave a tolerance-sized interior edge labelled Boundary;
-    // the edge classifier now never gives an interior edge the Boundary
-    // class. Still open: those cases leave sliver triangles ~1e-12 across
-    // at the snapped end, and `locate` of a sliver's centroid returns its
-    // neighbour (the barycentric check in `check_mesh`); harmless for
-    // shading, so ignored. Run with `--ignored` while fixing.
     // Every constraint inside the polygon is a union of mesh edges, and
-    // the mesh covers the polygon exactly. Ignored: the clean-clone CI of
-    // session 15 found a failing case (saved in the regressions file, seed
-    // 5b0247a0): two D0 constraints crossing at about 2°, one ending past
-    // the outline, leave an edge within the checker's tolerance of a
-    // constraint with class None. Not yet known whether the checker's
-    // tolerance or the mesh is at fault. Run with `--ignored` while fixing.
+    // the mesh covers the polygon exactly. The three cases that failed it
+    // were the checker's faults, not the mesh's; they run as fixed tests
+    // (`constraint_checker_cases_found_by_the_property`).
     #[test]
-    #[ignore]
     fn every_random_constraint_is_a_union_of_mesh_edges(
         cs in arb_plain_constraints(),
         pts in prop::collection::vec(arb_point(), 0..8),
@@ -822,6 +888,13 @@ proptest! {
         }
     }
 
+    // The same with near-copies 1e-12 away. A copy ending just outside
+    // the outline next to its original used to leave a tolerance-sized
+    // interior edge labelled Boundary; the classifier now never gives an
+    // interior edge that class. Still open: such cases leave slivers
+    // ~1e-12 across at the snapped end, and `locate` of a sliver's
+    // centroid returns its neighbour (within 1e-12 of the point: harmless
+    // for shading), so ignored. Run with `--ignored` while fixing.
     #[test]
     #[ignore]
     fn random_constraints_are_unions_of_mesh_edges(
