@@ -579,8 +579,13 @@ fn check_constraint_covered(mesh: &PolygonMesh, outline: &ConvexPolygon2, c: &Me
             // constraint to this one can be shorter than `tol`.
             let along = (v - u).perp_dot(dir).abs() <= 1e-2 * (v - u).length();
             if along && seg_dist(u, ea, eb) <= tol && seg_dist(v, ea, eb) <= tol {
+                // The class is checked only on edges within the mesh's own
+                // tolerance (4 x its 1e-9 snap, as its classifier): an end
+                // of another constraint 1.9e-8 off this one is a distinct
+                // vertex, and the edge from it is rightly unconstrained.
+                let on = seg_dist(u, ea, eb).max(seg_dist(v, ea, eb)) <= 4e-9 * outline.size();
                 assert!(
-                    mesh.edge_class[t][i] <= c.class,
+                    !on || mesh.edge_class[t][i] <= c.class,
                     "edge on a {:?} constraint has class {:?}",
                     c.class,
                     mesh.edge_class[t][i]
@@ -613,7 +618,10 @@ fn d(x: f64, y: f64) -> DVec2 {
 /// grazing the outline at 0.18° has its end snapped onto the outline
 /// 1.4e-9 off it but 4.5e-7 past the exact clip along it; (3) two
 /// constraints crossing at 3° within 3e-6 of the outline leave triangles
-/// of area 1e-14 whose centroid barycentrics are only good to ~1e-9.
+/// of area 1e-14 whose centroid barycentrics are only good to ~1e-9;
+/// (4) a constraint ending 1.85e-8 from another (20 snap tolerances)
+/// leaves an unconstrained edge from that end to a vertex of the other,
+/// 1.9e-6 long and within 1 % of parallel to it.
 #[test]
 fn constraint_checker_cases_found_by_the_property() {
     let o = square(1.0);
@@ -637,6 +645,24 @@ fn constraint_checker_cases_found_by_the_property() {
             d(1.1600545185355582, 0.9988224940145763),
             d(0.0, 1.0024413781493147),
         )],
+        vec![
+            d0(
+                d(0.9858799652743173, 0.6696697281964307),
+                d(0.016794525385137458, 0.4068096671453654),
+            ),
+            d0(
+                d(0.0, 1.154548470117826),
+                d(0.14446950193065353, 0.23784473863262146),
+            ),
+            d0(
+                d(0.34146543521431355, 0.49487520836896093),
+                d(-0.236044904965747, -0.2898667848649916),
+            ),
+            d0(
+                d(0.1921419252347676, 0.6400872273754736),
+                d(0.0, 1.173176345908806),
+            ),
+        ],
         vec![
             d0(
                 d(1.1404903313901558, 0.704867907434603),
@@ -870,7 +896,7 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 64, .. ProptestConfig::default() })]
 
     // Every constraint inside the polygon is a union of mesh edges, and
-    // the mesh covers the polygon exactly. The three cases that failed it
+    // the mesh covers the polygon exactly. The four cases that failed it
     // were the checker's faults, not the mesh's; they run as fixed tests
     // (`constraint_checker_cases_found_by_the_property`).
     #[test]
