@@ -578,12 +578,13 @@ fn check_constraint_covered(mesh: &PolygonMesh, outline: &ConvexPolygon2, c: &Me
             // parallel to it: near a crossing, a rung from the other
             // constraint to this one can be shorter than `tol`.
             let along = (v - u).perp_dot(dir).abs() <= 1e-2 * (v - u).length();
-            if along && seg_dist(u, ea, eb) <= tol && seg_dist(v, ea, eb) <= tol {
+            let off = seg_dist(u, ea, eb).max(seg_dist(v, ea, eb));
+            if along && off <= tol {
                 // The class is checked only on edges within the mesh's own
-                // tolerance (4 x its 1e-9 snap, as its classifier): an end
-                // of another constraint 1.9e-8 off this one is a distinct
+                // tolerance (4 x its snap, as its classifier): an end of
+                // another constraint 1.9e-8 off this one is a distinct
                 // vertex, and the edge from it is rightly unconstrained.
-                let on = seg_dist(u, ea, eb).max(seg_dist(v, ea, eb)) <= 4e-9 * outline.size();
+                let on = off <= 4.0 * MeshOptions::default().snap_tolerance * outline.size();
                 assert!(
                     !on || mesh.edge_class[t][i] <= c.class,
                     "edge on a {:?} constraint has class {:?}",
@@ -647,6 +648,16 @@ fn constraint_checker_cases_found_by_the_property() {
         )],
         vec![
             d0(
+                d(1.1404903313901558, 0.704867907434603),
+                d(-0.2720457310339106, 1.1434964651640842),
+            ),
+            d0(
+                d(1.0383784223737134, 0.7346015582826231),
+                d(-0.024448937102198712, 1.1193169183099072),
+            ),
+        ],
+        vec![
+            d0(
                 d(0.9858799652743173, 0.6696697281964307),
                 d(0.016794525385137458, 0.4068096671453654),
             ),
@@ -661,16 +672,6 @@ fn constraint_checker_cases_found_by_the_property() {
             d0(
                 d(0.1921419252347676, 0.6400872273754736),
                 d(0.0, 1.173176345908806),
-            ),
-        ],
-        vec![
-            d0(
-                d(1.1404903313901558, 0.704867907434603),
-                d(-0.2720457310339106, 1.1434964651640842),
-            ),
-            d0(
-                d(1.0383784223737134, 0.7346015582826231),
-                d(-0.024448937102198712, 1.1193169183099072),
             ),
         ],
     ];
