@@ -1,7 +1,7 @@
 //! The script engine must never panic, hang or escape its sandbox on
-//! arbitrary UTF-8 source: the sandbox is on (files confined to a
-//! temporary folder, `eval` disabled) and the operation, call-depth, size
-//! and image limits are tight, so every input finishes quickly.
+//! arbitrary UTF-8 source, run in the sandbox of
+//! `fuzz/shared/script_sandbox.rs` (files confined to a temporary folder,
+//! `eval` disabled, tight limits).
 //!
 //! Run: `cargo fuzz run script -- -dict=script.dict` (nightly) or `cargo
 //! fuzz run -s none script -- -dict=script.dict` on stable. The corpus's
@@ -13,48 +13,11 @@
 //! proptest `reliability::fuzz_like::scripts_never_panic_or_escape`.
 #![no_main]
 
-use libfuzzer_sys::fuzz_target;
-use penumbra::script::{Limits, ScriptContext, Settings, run_source};
-use std::sync::{Arc, OnceLock};
+#[path = "../shared/script_sandbox.rs"]
+mod script_sandbox;
 
-fn context() -> &'static (std::path::PathBuf, ScriptContext) {
-    static CTX: OnceLock<(std::path::PathBuf, ScriptContext)> = OnceLock::new();
-    CTX.get_or_init(|| {
-        let root = std::env::temp_dir().join(format!("penumbra-fuzz-{}", std::process::id()));
-        let work = root.join("work");
-        std::fs::create_dir_all(&work).expect("a temporary folder");
-        // Modules resolve only inside the script's folder, which a sandboxed
-        // script cannot write to: without these two no input could reach
-        // the resolver (`import "lib" as m;`, and a cycle that must be
-        // refused, `import "cycle" as c;`).
-        std::fs::write(
-            work.join("lib.rhai"),
-            "export const K = 3;\nfn twice(x) { x * 2 }\n",
-        )
-        .expect("a module file");
-        std::fs::write(work.join("cycle.rhai"), "import \"cycle\" as c;\n")
-            .expect("a module file");
-        let settings = Settings {
-            out_dir: Some(root.join("out")),
-            quiet: true,
-            limits: Limits {
-                max_operations: 20_000,
-                max_call_levels: 16,
-                max_string_size: 10_000,
-                max_array_size: 10_000,
-                max_map_size: 1_000,
-                max_image_pixels: 10_000,
-                max_import_depth: 4,
-                stack_size: 16 * 1024 * 1024,
-                ..Limits::default()
-            },
-            output: Some(Arc::new(|_: &str| {})),
-            ..Settings::default()
-        };
-        let ctx = ScriptContext::for_dir(&work, settings).expect("a script context");
-        (root, ctx)
-    })
-}
+use libfuzzer_sys::fuzz_target;
+use penumbra::script::run_source;
 
 /// As in `geometry.rs`: the default panic hook instead of libfuzzer-sys's
 /// aborting one, so the spade panics the mesh builder catches are not
@@ -66,7 +29,7 @@ fuzz_target!(|data: &[u8]| {
     let Ok(src) = std::str::from_utf8(data) else {
         return;
     };
-    let (root, ctx) = context();
+    let (root, ctx) = script_sandbox::context();
     // Errors are fine; panics, hangs and files outside `root` are not.
     let _ = run_source(ctx, "fuzz.rhai", src, &[]);
     assert!(

@@ -191,6 +191,15 @@ mod tests {
             s.add_polygon(&[DVec3::ZERO, DVec3::X, nan], grey()),
             Err(SceneError::NonFinite { .. })
         ));
+        let far = DVec3::new(0.0, 2e30, 0.0);
+        assert!(matches!(
+            s.add_polygon(&[DVec3::ZERO, DVec3::X, far], grey()),
+            Err(SceneError::OutOfRange { index: 2, .. })
+        ));
+        assert!(
+            s.add_polygon(&[DVec3::ZERO, DVec3::X, far * 0.5], grey())
+                .is_ok()
+        );
         assert_eq!(
             s.add_polygon(&[DVec3::ZERO, DVec3::X, DVec3::X * 2.0], grey()),
             Err(SceneError::Degenerate)

@@ -190,6 +190,17 @@ pub enum SceneError {
         /// The offending point.
         value: [f64; 3],
     },
+    /// A coordinate beyond ±[`MAX_COORDINATE`].
+    #[error(
+        "vertex {index} at {value:?} lies beyond ±{limit:e}; expected coordinates of magnitude up to {limit:e} (rescale the model)",
+        limit = MAX_COORDINATE
+    )]
+    OutOfRange {
+        /// Vertex index within the face.
+        index: usize,
+        /// The offending point.
+        value: [f64; 3],
+    },
     /// Zero area or all vertices collinear.
     #[error("the polygon is degenerate (zero area or collinear vertices)")]
     Degenerate,
@@ -238,6 +249,11 @@ pub enum SceneError {
 
 /// Most vertices accepted in one input face.
 pub const MAX_FACE_VERTICES: usize = 100_000;
+/// Largest coordinate magnitude accepted (any unit; 1e30 m is a thousand
+/// times the observable universe). Beyond it a scene's diagonal, areas and
+/// squared distances could overflow f64: vertices at 1e300 gave a scene
+/// size of infinity and every size-relative tolerance with it.
+pub const MAX_COORDINATE: f64 = 1e30;
 /// Most vertices of one non-convex face: its simplicity test and its
 /// split into convex pieces take O(n²) time, 3.9 s for a 20,000-vertex
 /// star (2 cores) and an extrapolated 1.5 minutes at [`MAX_FACE_VERTICES`],
@@ -981,6 +997,12 @@ pub fn convex_pieces(points: &[DVec3]) -> Result<ConvexPieces, SceneError> {
     for (i, p) in points.iter().enumerate() {
         if !p.is_finite() {
             return Err(SceneError::NonFinite {
+                index: i,
+                value: p.to_array(),
+            });
+        }
+        if p.abs().max_element() > MAX_COORDINATE {
+            return Err(SceneError::OutOfRange {
                 index: i,
                 value: p.to_array(),
             });

@@ -1,12 +1,20 @@
 //! The obvhs CWBVH (f32, 8-wide, compressed) used as a conservative
 //! candidate filter in front of the exact f64 tests.
 //!
-//! f32 safety: coordinates are taken relative to the scene centre, every
-//! primitive box is enlarged by `margin` (1e-5 of the scene size, far above
-//! the f32 rounding of the traversal), rays are clipped in f64 to the scene
-//! box and restarted just outside it with a unit direction, and every f32
-//! `tmax` is enlarged. obvhs clamps node entry to t ≥ 1e-4 (absolute), so the
-//! f32 ray starts `back` before the first parameter of interest.
+//! f32 safety: coordinates are taken relative to the scene centre and
+//! scaled by a power of two near 1 / scene size, every primitive box is
+//! enlarged by `margin` (1e-5 of the scene size, far above the f32 rounding
+//! of the traversal), rays are clipped in f64 to the scene box and
+//! restarted just outside it with a unit direction, and every f32 `tmax` is
+//! enlarged. obvhs clamps node entry to t ≥ 1e-4 (absolute, in the scaled
+//! frame), so the f32 ray starts `back` before the first parameter of
+//! interest.
+//!
+//! The scaling is what keeps obvhs's builder sound at any scene size: it
+//! computes box surface areas in f32, which overflow to infinity once the
+//! scene spans about 1e19 (a polygon placed at x = 1e30 beside a unit box
+//! made `bvh2_to_cwbvh` index out of bounds, found by the `script_api`
+//! fuzz target), and underflow to zero for scenes smaller than about 1e-19.
 //!
 //! Build pitfall (CRATES.md): obvhs's Morton codes wrap for centres on the
 //! maximum face of the build bounds, which every wall of a closed room has.
@@ -31,8 +39,11 @@ pub(crate) struct Bvh {
     pub tree: CwBvh,
     /// Origin of the f32 coordinates.
     pub center: DVec3,
-    /// Box enlargement (absolute).
+    /// Box enlargement (absolute, world units).
     pub margin: f64,
+    /// f32 coordinates are (world − `center`) · `scale`; a power of two, so
+    /// the scaling itself rounds nothing.
+    pub scale: f64,
     /// Scene box enlarged by a few margins, f64 world coordinates.
     pub lo: DVec3,
     pub hi: DVec3,
@@ -41,8 +52,9 @@ pub(crate) struct Bvh {
 /// An f32 ray and the affine map from f64 ray parameters to its parameter.
 pub(crate) struct Ray32 {
     pub ray: Ray,
-    /// The f32 ray starts `back` (distance) before f64 parameter `t0` and
-    /// runs along the unit direction, so t32(t) = (t − t0)·len + back.
+    /// The f32 ray starts `back` (a scaled-frame distance) before f64
+    /// parameter `t0` and runs along the unit direction, so
+    /// t32(t) = (t − t0)·len + back, `len` being |dir| · [`Bvh::scale`].
     pub t0: f64,
     pub len: f64,
     pub back: f64,
@@ -62,10 +74,11 @@ impl Bvh {
     pub fn build(boxes: &[Aabb], scene: Aabb, size: f64) -> Bvh {
         let center = (scene.min + scene.max) * 0.5;
         let margin = 1e-5 * size;
+        let scale = frame_scale(size);
         let to32 = |b: &Aabb| {
             Aabb32::new(
-                (b.min - center - margin).as_vec3a(),
-                (b.max - center + margin).as_vec3a(),
+                ((b.min - center - margin) * scale).as_vec3a(),
+                ((b.max - center + margin) * scale).as_vec3a(),
             )
         };
         let mut aabbs: Vec<Aabb32> = boxes.iter().map(to32).collect();
@@ -96,6 +109,7 @@ impl Bvh {
             tree,
             center,
             margin,
+            scale,
             lo: scene.min - grow,
             hi: scene.max + grow,
         }
@@ -129,8 +143,11 @@ impl Bvh {
             return None;
         }
         let unit = dir / len;
-        let back = 2e-4 + 2.0 * self.margin;
-        let start = origin + dir * t_lo - self.center - unit * back;
+        let s = self.scale;
+        // `back` and the f32 parameters are scaled-frame distances.
+        let back = 2e-4 + 2.0 * self.margin * s;
+        let start = (origin + dir * t_lo - self.center) * s - unit * back;
+        let len = len * s;
         let span = (t_hi - t_lo) * len;
         let tmax = ((span + back) * (1.0 + 1e-5) + back) as f32;
         Some(Ray32 {
@@ -155,9 +172,10 @@ impl Bvh {
         let mut node: &CwBvhNode;
         let center = self.center;
         let m = self.margin;
+        let inv = 1.0 / self.scale;
         let child_keep = |b: &Aabb32| {
-            let min = b.min.as_dvec3() + center - m;
-            let max = b.max.as_dvec3() + center + m;
+            let min = b.min.as_dvec3() * inv + center - m;
+            let max = b.max.as_dvec3() * inv + center + m;
             keep(min, max)
         };
         traverse!(
@@ -183,6 +201,16 @@ impl Bvh {
         self.tree.nodes.len() * std::mem::size_of::<CwBvhNode>()
             + self.tree.primitive_indices.len() * 4
     }
+}
+
+/// The power of two nearest 1 / `size` (1 for a size that is zero or not
+/// finite): it brings the scene to about unit size in the f32 frame.
+fn frame_scale(size: f64) -> f64 {
+    if !(size > 0.0 && size.is_finite()) {
+        return 1.0;
+    }
+    let e = (-size.log2().round()).clamp(-1000.0, 1000.0) as i32;
+    2f64.powi(e)
 }
 
 /// The traversal hit mask of the children of `node` that pass `keep`.

@@ -586,6 +586,42 @@ fn scene_rejects_nan_and_inf() {
     }
 }
 
+/// Coordinates beyond ±1e30 are refused before they can overflow a scene's
+/// size (vertices at 1e300 made it infinite, and the tracer's tree build
+/// panicked), from a builder and from an OBJ file alike.
+#[test]
+fn scene_rejects_coordinates_beyond_the_range() {
+    for bad in [1.0001e30, -1e300, f64::MAX] {
+        let mut p = tri().to_vec();
+        p[2].z = bad;
+        let e = Scene::new()
+            .add_polygon(&p, Material::DEFAULT_GREY)
+            .unwrap_err();
+        assert!(
+            matches!(e, SceneError::OutOfRange { index: 2, .. }),
+            "{e:?}"
+        );
+        assert!(e.to_string().contains("beyond ±1e30"), "{e}");
+    }
+    let edge = [
+        DVec3::ZERO,
+        DVec3::new(1e30, 0.0, 0.0),
+        DVec3::new(0.0, -1e30, 0.0),
+    ];
+    assert!(
+        Scene::new()
+            .add_polygon(&edge, Material::DEFAULT_GREY)
+            .is_ok()
+    );
+    let obj = "v 0 0 0\nv 1 0 0\nv 0 1 1e300\nf 1 2 3\n";
+    let e = penumbra::scene::obj::load_obj_from_str(obj, None, "far.obj").unwrap_err();
+    let text = e.to_string();
+    assert!(
+        text.starts_with("far.obj:4: face 0:") && text.contains("beyond ±1e30"),
+        "{text}"
+    );
+}
+
 #[test]
 fn scene_rejects_degenerate_and_collinear() {
     let mut s = Scene::new();

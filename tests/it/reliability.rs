@@ -1347,7 +1347,7 @@ mod fuzz_like {
 
     /// One shared folder and context: a fresh engine per case, as `run`
     /// does, with tight limits.
-    fn fuzz_context() -> &'static (tempfile::TempDir, ScriptContext) {
+    pub(super) fn fuzz_context() -> &'static (tempfile::TempDir, ScriptContext) {
         static CTX: std::sync::OnceLock<(tempfile::TempDir, ScriptContext)> =
             std::sync::OnceLock::new();
         CTX.get_or_init(|| {
@@ -1427,6 +1427,91 @@ mod fuzz_like {
             prop_assert!(r.is_ok(), "panic on {:?} / {:?} / {:?} / {}", pts, line, segs, special);
         }
     }
+}
+
+#[path = "../../fuzz/shared/script_program.rs"]
+mod script_program;
+
+/// Runs the `script_api` fuzz target's program for `data` in the fuzz-like
+/// sandbox: the pipeline stages it reached (the program's value), or the
+/// error's kind and text.
+fn run_generated(data: &[u8]) -> (String, Result<Vec<String>, (script::ErrorKind, String)>) {
+    let src = script_program::program(data);
+    let (_, ctx) = fuzz_like::fuzz_context();
+    let r = match script::run_source(ctx, "api.rhai", &src, &[]) {
+        Ok(v) => Ok(v
+            .into_typed_array::<rhai::ImmutableString>()
+            .map(|a| a.into_iter().map(|t| t.to_string()).collect())
+            .unwrap_or_default()),
+        Err(e) => Err((e.kind, e.render())),
+    };
+    (src, r)
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig { cases: 100, failure_persistence: None, ..Default::default() })]
+
+    /// Every program the `script_api` generator makes parses, and running
+    /// it never panics or writes outside the output folder (`out_path("../a.png")`
+    /// must be refused).
+    #[test]
+    fn generated_programs_parse_and_never_panic(data in proptest::collection::vec(proptest::prelude::any::<u8>(), 0..400)) {
+        let (d, _) = fuzz_like::fuzz_context();
+        let r = std::panic::catch_unwind(|| run_generated(&data));
+        proptest::prop_assert!(r.is_ok(), "panic on {:?}", data);
+        let (src, r) = r.unwrap();
+        if let Err((kind, message)) = &r {
+            proptest::prop_assert!(*kind != script::ErrorKind::Parse, "{message}\n{src}");
+        }
+        proptest::prop_assert!(!d.path().join("a.png").exists(), "escaped the output folder:\n{src}");
+    }
+}
+
+/// The generator is worth fuzzing only if its programs get through the
+/// pipeline: of 100 fixed pseudo-random inputs, most must end with a global
+/// solution and many with a local one (59 %, 34 % and 48 % with
+/// discontinuities, measured over 200) (a change to the API or to the
+/// generator that makes every call fail would pass the property above).
+#[test]
+fn generated_programs_mostly_reach_both_passes() {
+    let mut state = 0x9e37_79b9_7f4a_7c15u64;
+    let (mut global, mut local, mut disc) = (0, 0, 0);
+    let n = 100;
+    for _ in 0..n {
+        let data: Vec<u8> = (0..300)
+            .map(|_| {
+                // xorshift64*: fixed inputs, no dependency on proptest's RNG.
+                state ^= state >> 12;
+                state ^= state << 25;
+                state ^= state >> 27;
+                (state.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 56) as u8
+            })
+            .collect();
+        let (src, r) = run_generated(&data);
+        // A sandbox limit (an array of leaves over 10,000) ends a program
+        // uncatchably: it counts as reaching nothing.
+        let reached = match r {
+            Ok(reached) => reached,
+            Err((ErrorKind::Parse, m)) => panic!("{m}\n{src}"),
+            Err(_) => continue,
+        };
+        assert_eq!(reached.len(), 3, "{src}");
+        disc += usize::from(reached[0] == "DiscontinuitySet");
+        global += usize::from(reached[1] == "GlobalSolution");
+        local += usize::from(reached[2] == "LocalSolution");
+    }
+    assert!(
+        global * 2 > n,
+        "{global} of {n} programs made a global solution"
+    );
+    assert!(
+        local * 4 > n,
+        "{local} of {n} programs made a local solution"
+    );
+    assert!(
+        disc * 5 > n,
+        "{disc} of {n} programs located discontinuities"
+    );
 }
 
 #[path = "../../fuzz/shared/geometry_input.rs"]

@@ -59,13 +59,19 @@ fn brute_occluded(s: &Scene, a: DVec3, b: DVec3, ignore: &[usize]) -> bool {
 }
 
 fn random_scene(seeds: &[(DVec3, DVec3, DVec3, bool)]) -> Scene {
+    random_scene_scaled(seeds, 1.0)
+}
+
+/// `random_scene` with every coordinate multiplied by `k`.
+fn random_scene_scaled(seeds: &[(DVec3, DVec3, DVec3, bool)], k: f64) -> Scene {
     let mut s = Scene::new();
-    s.add_room(v(0.0, 0.0, 0.0), v(10.0, 10.0, 10.0), grey())
+    s.add_room(v(0.0, 0.0, 0.0), v(10.0, 10.0, 10.0) * k, grey())
         .unwrap();
     for &(o, a, b, tri) in seeds {
         if a.cross(b).length() < 1e-3 {
             continue;
         }
+        let (o, a, b) = (o * k, a * k, b * k);
         let _ = if tri {
             s.add_polygon(&[o, o + a, o + b], grey()).map(|_| ())
         } else {
@@ -477,4 +483,79 @@ fn shaft_between_polygons_of_thousands_of_vertices_stays_conservative() {
         assert!(cand.contains(&k), "blocker {k} missing from {cand:?}");
     }
     assert!(!cand.contains(&aside), "{cand:?}");
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(32))]
+
+    /// The f32 tree works in a frame scaled to the scene, so answers match
+    /// brute force from 1e-30 to 1e28. Unscaled, obvhs's f32 surface areas
+    /// overflowed once a scene spanned about 1e19 and its builder indexed
+    /// out of bounds (found by the `script_api` fuzz target).
+    #[test]
+    fn tracer_matches_brute_force_at_any_scale(
+        polys in prop::collection::vec((vec_in(0.5, 9.5), vec_in(-2.0, 2.0), vec_in(-2.0, 2.0), any::<bool>()), 0..30),
+        rays in prop::collection::vec((vec_in(-1.0, 11.0), vec_in(-1.0, 11.0)), 1..20),
+        k in prop::sample::select(vec![1e-30, 1e-12, 1e12, 1e20, 1e28]),
+    ) {
+        let s = random_scene_scaled(&polys, k);
+        let tr = Tracer::new(&s);
+        for &(o, e) in &rays {
+            let (o, e) = (o * k, e * k);
+            let d = e - o;
+            let got = tr.closest_hit(o, d, f64::INFINITY, &[]).map(|h| h.polygon);
+            let want = brute_closest(&s, o, d, f64::INFINITY, &[]).map(|h| h.1);
+            prop_assert_eq!(got, want);
+            prop_assert_eq!(tr.occluded(o, e, &[]), brute_occluded(&s, o, e, &[]));
+        }
+    }
+}
+
+/// A polygon far from a unit room (up to `MAX_COORDINATE`, 1e30): from 1e20
+/// on, the tracer panicked inside obvhs. It must build and answer; at 1e6
+/// the room is still above the scene-relative tolerances, and rays inside
+/// it agree with brute force.
+#[test]
+fn a_polygon_far_from_the_rest_does_not_break_the_tree() {
+    for far in [1e6, 1e20, 1e30] {
+        let mut s = Scene::new();
+        s.add_room(v(0.0, 0.0, 0.0), v(1.0, 1.0, 1.0), grey())
+            .unwrap();
+        s.add_quad(v(0.4, 0.0, 0.4), v(0.2, 0.0, 0.0), v(0.0, 0.5, 0.0), grey())
+            .unwrap();
+        s.add_quad(v(far, 0.0, 0.0), v(0.0, 0.0, 1.0), v(0.0, 1.0, 0.0), grey())
+            .unwrap();
+        let tr = Tracer::new(&s);
+        // A ray across the whole scene hits something. Beyond 1e20 the room
+        // lies within the scene-relative tolerances of every plane through
+        // it, so which polygon is first is a matter of tolerance: only at
+        // 1e6 must the answer be brute force's.
+        let (o, d) = (v(0.5, 0.5, 0.5), v(far, 0.0, 0.0));
+        let got = tr.closest_hit(o, d, f64::INFINITY, &[]).map(|h| h.polygon);
+        assert!(got.is_some(), "far {far}");
+        if far == 1e6 {
+            assert_eq!(
+                got,
+                brute_closest(&s, o, d, f64::INFINITY, &[]).map(|h| h.1)
+            );
+            for (a, b) in [
+                (v(0.5, 0.2, 0.1), v(0.5, 0.2, 0.9)),
+                (v(0.1, 0.2, 0.1), v(0.1, 0.2, 0.9)),
+                (v(0.5, 0.9, 0.1), v(0.5, 0.9, 0.9)),
+            ] {
+                assert_eq!(
+                    tr.occluded(a, b, &[]),
+                    brute_occluded(&s, a, b, &[]),
+                    "{a} → {b}"
+                );
+                let got = tr
+                    .closest_hit(a, b - a, f64::INFINITY, &[])
+                    .map(|h| h.polygon);
+                let want = brute_closest(&s, a, b - a, f64::INFINITY, &[]).map(|h| h.1);
+                assert_eq!(got, want, "{a} → {b}");
+            }
+            assert!(tr.occluded(v(0.5, 0.2, 0.1), v(0.5, 0.2, 0.9), &[]));
+            assert!(!tr.occluded(v(0.5, 0.9, 0.1), v(0.5, 0.9, 0.9), &[]));
+        }
+    }
 }

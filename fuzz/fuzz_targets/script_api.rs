@@ -1,0 +1,39 @@
+//! The script API must never panic, hang or escape its sandbox on any
+//! well-formed program: bytes become a program that always parses and
+//! calls only bound functions (`fuzz/shared/script_program.rs`), so the
+//! mutations reach scenes, options and stage orders instead of ending in
+//! Rhai's parser as most of the `script` target's do. It runs in the same
+//! sandbox as `script` (`fuzz/shared/script_sandbox.rs`).
+//!
+//! Run the built binary from `fuzz/` with an empty or committed corpus:
+//! `cargo +nightly fuzz build script_api`, then
+//! `target/x86_64-unknown-linux-gnu/release/script_api corpus/script_api`.
+//! The test suite runs the same generator as the proptest
+//! `reliability::fuzz_like::generated_programs_parse_and_never_panic`.
+#![no_main]
+
+#[path = "../shared/script_program.rs"]
+mod script_program;
+#[path = "../shared/script_sandbox.rs"]
+mod script_sandbox;
+
+use libfuzzer_sys::fuzz_target;
+use penumbra::script::{ErrorKind, run_source};
+
+/// As in `geometry.rs`: the default panic hook, so the spade panics the
+/// mesh builder catches are not reported as crashes.
+static HOOK: std::sync::Once = std::sync::Once::new();
+
+fuzz_target!(|data: &[u8]| {
+    HOOK.call_once(|| drop(std::panic::take_hook()));
+    let src = script_program::program(data);
+    let (root, ctx) = script_sandbox::context();
+    if let Err(e) = run_source(ctx, "api.rhai", &src, &[]) {
+        // The generator's promise: every program parses.
+        assert!(e.kind != ErrorKind::Parse, "{}\n{src}", e.render());
+    }
+    assert!(
+        !root.join("a.png").exists(),
+        "a script wrote outside its output folder"
+    );
+});

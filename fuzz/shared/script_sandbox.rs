@@ -1,0 +1,49 @@
+//! The sandboxed script context both script targets (`script`,
+//! `script_api`) run their inputs in: files confined to a temporary
+//! folder, `eval` disabled, and operation, call-depth, size and image
+//! limits tight enough that every input finishes quickly.
+
+use penumbra::script::{Limits, ScriptContext, Settings};
+use std::path::PathBuf;
+use std::sync::{Arc, OnceLock};
+
+/// The temporary root (scripts may write only under its `out/`) and the
+/// context, made once per process.
+pub fn context() -> &'static (PathBuf, ScriptContext) {
+    static CTX: OnceLock<(PathBuf, ScriptContext)> = OnceLock::new();
+    CTX.get_or_init(|| {
+        let root = std::env::temp_dir().join(format!("penumbra-fuzz-{}", std::process::id()));
+        let work = root.join("work");
+        std::fs::create_dir_all(&work).expect("a temporary folder");
+        // Modules resolve only inside the script's folder, which a sandboxed
+        // script cannot write to: without these two no input could reach
+        // the resolver (`import "lib" as m;`, and a cycle that must be
+        // refused, `import "cycle" as c;`).
+        std::fs::write(
+            work.join("lib.rhai"),
+            "export const K = 3;\nfn twice(x) { x * 2 }\n",
+        )
+        .expect("a module file");
+        std::fs::write(work.join("cycle.rhai"), "import \"cycle\" as c;\n")
+            .expect("a module file");
+        let settings = Settings {
+            out_dir: Some(root.join("out")),
+            quiet: true,
+            limits: Limits {
+                max_operations: 20_000,
+                max_call_levels: 16,
+                max_string_size: 10_000,
+                max_array_size: 10_000,
+                max_map_size: 1_000,
+                max_image_pixels: 10_000,
+                max_import_depth: 4,
+                stack_size: 16 * 1024 * 1024,
+                ..Limits::default()
+            },
+            output: Some(Arc::new(|_: &str| {})),
+            ..Settings::default()
+        };
+        let ctx = ScriptContext::for_dir(&work, settings).expect("a script context");
+        (root, ctx)
+    })
+}
