@@ -138,8 +138,8 @@ impl Choices<'_> {
                 out.push(format!("{key}: {value}"));
             }
         }
-        // Budgets the input did not set keep each program to a second or
-        // so: unbounded, one 15-polygon scene whose emitter touches a box
+        // Budgets the input did not set keep each program well under a
+        // second (a fuzz timeout is 10 s under ASan): unbounded, one 15-polygon scene whose emitter touches a box
         // refined to 124,000 links in 10 s at "low" (the default accuracy,
         // "medium", ran past 100 s).
         for (key, value) in BUDGETS {
@@ -162,9 +162,9 @@ fn used_set(out: &[String], key: &str) -> bool {
 /// Values for the options that bound a stage's work, when not drawn.
 const BUDGETS: &[(&str, &str)] = &[
     ("accuracy", "\"low\""),
-    ("max_links", "20000"),
-    ("max_nodes", "5000"),
-    ("max_elements", "2000"),
+    ("max_links", "5000"),
+    ("max_nodes", "2000"),
+    ("max_elements", "500"),
 ];
 
 const REFLECTANCE: &[&str] = &["0.5", "0.2", "0.0", "0.8", "0.99", "1.0", "1.5", "-0.1"];
@@ -198,8 +198,8 @@ const GLOBAL: &[(&str, &[&str])] = &[
     ("sources", SOURCES),
     ("cull_threshold", &["0.0", "1e-3", "0.5", "!-1.0"]),
     ("visibility_rays", &["1", "4", "16", "!0", "!100000"]),
-    ("max_nodes", &["!1", "!10", "1000", "20000"]),
-    ("max_links", &["!1", "!10", "1000", "50000"]),
+    ("max_nodes", &["!1", "!10", "1000", "!20000"]),
+    ("max_links", &["!1", "!10", "1000", "!50000"]),
     ("max_iterations", &["!0", "1", "3", "100"]),
 ];
 
@@ -213,7 +213,7 @@ const LOCAL: &[(&str, &[&str])] = &[
     ("min_angle", &["0.0", "10.0", "20.7", "34.0", "!40.0"]),
     ("max_triangles", &["1", "16", "200", "!0"]),
     ("max_area_fraction", &["0.01", "0.1", "1.0", "!0.0"]),
-    ("max_elements", &["!1", "50", "2000", "!0"]),
+    ("max_elements", &["!1", "50", "!2000", "!0"]),
 ];
 
 const CAMERA: &[(&str, &[&str])] = &[
@@ -253,7 +253,7 @@ pub fn program(data: &[u8]) -> String {
         p.push_str(&s);
         p.push('\n');
     };
-    if c.one_in(16) {
+    if c.one_in(32) {
         let name = c.pick(&[
             "\"pyramid_floor\"",
             "\"exhibit_room\"",

@@ -196,8 +196,10 @@ mod tests {
             s.add_polygon(&[DVec3::ZERO, DVec3::X, far], grey()),
             Err(SceneError::OutOfRange { index: 2, .. })
         ));
+        // At the limit itself; the near-origin vertices of a 1e30 polygon
+        // would merge as duplicates (1e-12 of its size), so all are far.
         assert!(
-            s.add_polygon(&[DVec3::ZERO, DVec3::X, far * 0.5], grey())
+            s.add_polygon(&[DVec3::ZERO, DVec3::X * 1e30, far * 0.5], grey())
                 .is_ok()
         );
         assert_eq!(

@@ -1469,8 +1469,8 @@ proptest::proptest! {
 
 /// The generator is worth fuzzing only if its programs get through the
 /// pipeline: of 100 fixed pseudo-random inputs, most must end with a global
-/// solution and many with a local one (59 %, 34 % and 48 % with
-/// discontinuities, measured over 200) (a change to the API or to the
+/// solution and many with a local one (62, 35, and 52 with discontinuities,
+/// as the generator stands) (a change to the API or to the
 /// generator that makes every call fail would pass the property above).
 #[test]
 fn generated_programs_mostly_reach_both_passes() {
@@ -1500,6 +1500,9 @@ fn generated_programs_mostly_reach_both_passes() {
         global += usize::from(reached[1] == "GlobalSolution");
         local += usize::from(reached[2] == "LocalSolution");
     }
+    eprintln!(
+        "of {n} programs: {disc} located discontinuities, {global} made a global solution, {local} a local one"
+    );
     assert!(
         global * 2 > n,
         "{global} of {n} programs made a global solution"
