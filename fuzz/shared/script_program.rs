@@ -254,12 +254,10 @@ pub fn program(data: &[u8]) -> String {
         p.push('\n');
     };
     if c.one_in(32) {
-        let name = c.pick(&[
-            "\"pyramid_floor\"",
-            "\"exhibit_room\"",
-            "\"gallery\"",
-            "\"atrium\"",
-        ]);
+        // Not "gallery" or "exhibit_room": their discontinuities and
+        // linking alone take longer than a fuzz timeout under ASan (all
+        // nine timeouts of the first script_api campaign were the gallery).
+        let name = c.pick(&["\"pyramid_floor\"", "\"atrium\""]);
         line(format!(
             "let s = scene(); try {{ s = scene_library({name}); }} catch (e) {{ print(e); }}"
         ));

@@ -1467,9 +1467,20 @@ proptest::proptest! {
     }
 }
 
+/// Prints the program a `script_api` input (a crash or timeout artifact)
+/// stands for: `SCRIPT_API_INPUT=fuzz/artifacts/script_api/timeout-… cargo
+/// test --release --test it print_generated_program -- --ignored --nocapture`.
+#[test]
+#[ignore = "a tool for triaging script_api findings"]
+fn print_generated_program() {
+    let path = std::env::var("SCRIPT_API_INPUT").expect("SCRIPT_API_INPUT names an input file");
+    let data = std::fs::read(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
+    println!("{}", script_program::program(&data));
+}
+
 /// The generator is worth fuzzing only if its programs get through the
 /// pipeline: of 100 fixed pseudo-random inputs, most must end with a global
-/// solution and many with a local one (62, 35, and 52 with discontinuities,
+/// solution and many with a local one (62, 36, and 52 with discontinuities,
 /// as the generator stands) (a change to the API or to the
 /// generator that makes every call fail would pass the property above).
 #[test]
