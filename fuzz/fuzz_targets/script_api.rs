@@ -5,11 +5,15 @@
 //! Rhai's parser as most of the `script` target's do. It runs in the same
 //! sandbox as `script` (`fuzz/shared/script_sandbox.rs`).
 //!
-//! Run the built binary from `fuzz/` with an empty or committed corpus:
-//! `cargo +nightly fuzz build script_api`, then
-//! `target/x86_64-unknown-linux-gnu/release/script_api corpus/script_api`.
+//! Run the built binary from `fuzz/` on the committed corpus, whose
+//! `seed_*` files are 300 random bytes each: `cargo +nightly fuzz build
+//! script_api`, then `target/x86_64-unknown-linux-gnu/release/script_api
+//! -max_len=512 -len_control=0 corpus/script_api`. Without the seeds and
+//! `-len_control=0`, libFuzzer grows inputs from 1 byte, and programs of
+//! 4 bytes are mostly zeros: a 13-minute campaign stayed at 15,562 edges
+//! and never reached the global pass; with them, 31,869 in 73 s.
 //! The test suite runs the same generator as the proptest
-//! `reliability::fuzz_like::generated_programs_parse_and_never_panic`.
+//! `reliability::generated_programs_parse_and_never_panic`.
 #![no_main]
 
 #[path = "../shared/script_program.rs"]

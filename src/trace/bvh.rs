@@ -12,7 +12,7 @@
 //!
 //! The scaling is what keeps obvhs's builder sound at any scene size: it
 //! computes box surface areas in f32, which overflow to infinity once the
-//! scene spans about 1e19 (a polygon placed at x = 1e30 beside a unit box
+//! scene spans about 1e20 (a polygon placed at x = 1e30 beside a unit box
 //! made `bvh2_to_cwbvh` index out of bounds, found by the `script_api`
 //! fuzz target), and underflow to zero for scenes smaller than about 1e-19.
 //!

@@ -490,7 +490,7 @@ proptest! {
 
     /// The f32 tree works in a frame scaled to the scene, so answers match
     /// brute force from 1e-30 to 1e28. Unscaled, obvhs's f32 surface areas
-    /// overflowed once a scene spanned about 1e19 and its builder indexed
+    /// overflowed once a scene spanned about 1e20 and its builder indexed
     /// out of bounds (found by the `script_api` fuzz target).
     #[test]
     fn tracer_matches_brute_force_at_any_scale(
