@@ -14,7 +14,8 @@ use crate::control::Control;
 use crate::formfactor::{MAX_VISIBILITY_RAYS, Visibility, node_to_node_pair};
 use crate::geom::DVec3;
 use crate::global::{
-    GlobalError, Link, LinkEnd, NodeRef, SIGNIFICANT_POWER, estimate_visibility, ray_boost,
+    GlobalError, Link, LinkEnd, NodeRef, RETEST_RAYS, SIGNIFICANT_POWER, estimate_visibility,
+    ray_boost,
 };
 use crate::scene::{PolygonId, Scene};
 use crate::trace::Tracer;
@@ -93,10 +94,6 @@ impl InitialLinks {
         self.per_receiver.iter().map(Vec::len).sum()
     }
 }
-
-/// Rays of the second test of a primary pair found occluded (before the
-/// power boost, as the global pass's final visibility rays).
-const RETEST_RAYS: u32 = 256;
 
 /// Per unordered pair: the two directed links, or why they were dropped.
 enum PairLinks {
@@ -213,16 +210,27 @@ pub fn initial_links(
                     continue;
                 }
                 let (f_rs, f_sr) = factors.unwrap_or_else(pair);
-                // A primary pair whose rays were all blocked may still see
-                // through a gap; kept apart it would carry nothing in the
-                // global pass, so one that could carry a significant share
-                // of the power is tested again with many more rays.
+                // A primary pair whose rays all found V = 0 may still see
+                // through a gap; kept apart, or linked with V = 0, it would
+                // carry nothing in the first solve, so one that could carry
+                // a significant share of the power is tested again with many
+                // more rays. V = 0 includes partial pairs whose open rays all
+                // had zero weight (their receiver points lay behind the
+                // source's plane): one such link of 15 in a box-and-prism
+                // scene set the tolerance scale (ToleranceScale) 7,500 times
+                // too low, and its global pass took 10 s instead of 0.3 s.
                 let share = (pr.area * f_rs.f * ps.material.emission.max_channel())
                     .max(ps.area * f_sr.f * pr.material.emission.max_channel())
                     / emitted;
-                let v = if v.class == Visibility::Occluded && share >= SIGNIFICANT_POWER {
+                let v = if v.v <= 0.0 && share >= SIGNIFICANT_POWER {
                     let rays = f64::from(RETEST_RAYS) * ray_boost(share);
-                    estimate_visibility(scene, tracer, ends.0, ends.1, rays as u32)
+                    let again = estimate_visibility(scene, tracer, ends.0, ends.1, rays as u32);
+                    // Rays did pass: not occluded, whatever the second test.
+                    if again.class == Visibility::Occluded && v.class == Visibility::Partial {
+                        v
+                    } else {
+                        again
+                    }
                 } else {
                     v
                 };

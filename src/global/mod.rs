@@ -533,7 +533,44 @@ pub fn global_pass_with_links(
         control,
         &mut stats,
     )?;
-    let scale = ToleranceScale::of(&hierarchy, &emission).unwrap_or(bootstrap);
+    let mut scale = ToleranceScale::of(&hierarchy, &emission).unwrap_or(bootstrap);
+    // The scale is only as good as the first solve's visibilities. A
+    // partial link whose rays all found V = 0 but which, visible, would
+    // light its receiver above the scale may be what sets the scale: left
+    // dark, ε comes out orders of magnitude too small and refinement runs to
+    // the minimum area wherever light falls. Such links are tested again
+    // with many more rays and the first solve is repeated.
+    let dark = resample_visibility(
+        scene,
+        tracer,
+        &mut hierarchy,
+        &mut rows,
+        &reflectance,
+        Significance {
+            radiosity: scale.value(),
+            emitted,
+            dark_only: true,
+        },
+        RETEST_RAYS,
+        min_area,
+        solve::Descent::never(tracer, emitted),
+        control,
+    )?;
+    if dark > 0 {
+        solve_all(
+            &mut hierarchy,
+            &mut rows,
+            &reflectance,
+            &emission,
+            options.solve_fraction * bootstrap.value(),
+            min_area,
+            solve::Descent::never(tracer, emitted),
+            options,
+            control,
+            &mut stats,
+        )?;
+        scale = ToleranceScale::of(&hierarchy, &emission).unwrap_or(bootstrap);
+    }
     let epsilon = tolerance * scale.value();
     let solve_threshold = options.solve_fraction * scale.value();
     let descent = solve::Descent::new(tracer, solve::SOURCE_DESCENT * epsilon, emitted);
@@ -572,21 +609,23 @@ pub fn global_pass_with_links(
         control.progress("global pass", stats.refinement_iterations as u64, None);
     }
     let t2 = Instant::now();
-    stats.visibility_resampled = resample_visibility(
-        scene,
-        tracer,
-        &mut hierarchy,
-        &mut rows,
-        &reflectance,
-        Significance {
-            radiosity: 0.05 * epsilon,
-            emitted,
-        },
-        options.final_visibility_rays,
-        min_area,
-        descent,
-        control,
-    )?;
+    stats.visibility_resampled = dark
+        + resample_visibility(
+            scene,
+            tracer,
+            &mut hierarchy,
+            &mut rows,
+            &reflectance,
+            Significance {
+                radiosity: 0.05 * epsilon,
+                emitted,
+                dark_only: false,
+            },
+            options.final_visibility_rays,
+            min_area,
+            descent,
+            control,
+        )?;
     stats.seconds_refine += t2.elapsed().as_secs_f64();
     // Rows descend sources by the radiosities of the solve before them
     // (solve::SOURCE_DESCENT); rows cached since an early iteration saw
@@ -670,6 +709,12 @@ pub fn global_pass_with_links(
 /// random rooms missed their energy balance by up to 3 % that way.
 pub(crate) const SIGNIFICANT_POWER: f64 = 2e-3;
 
+/// Rays of a second visibility test of a link whose first rays all found
+/// V = 0 (before the power boost, as the final visibility rays): initial
+/// linking's primary pairs and the links that could set the tolerance
+/// scale.
+pub(crate) const RETEST_RAYS: u32 = 256;
+
 /// The share of the emitted power per which a resampled link gets its rays
 /// again (at most [`MAX_RAY_BOOST`] times): the noise of 256 rays, ±3 % on
 /// V, is then ±0.3 % of the emitted power or less per link.
@@ -693,6 +738,10 @@ struct Significance {
     /// The scene's emitted power (largest channel), which the power a link
     /// delivers, A_r F B_max, is measured against.
     emitted: f64,
+    /// Only partial links whose rays all found V = 0 and that, visible,
+    /// would deliver ρ B_max F of at least `radiosity` on average: the
+    /// check of the tolerance scale.
+    dark_only: bool,
 }
 
 /// Re-estimates, with `rays` rays, the visibility of every link not proven
@@ -746,7 +795,14 @@ fn resample_visibility(
                     } else {
                         0.0
                     };
-                    if (rho * b).max_channel() * link.f_max < significant.radiosity
+                    if significant.dark_only {
+                        if link.visibility != crate::formfactor::Visibility::Partial
+                            || link.v > 0.0
+                            || (rho * b).max_channel() * link.f < significant.radiosity
+                        {
+                            continue;
+                        }
+                    } else if (rho * b).max_channel() * link.f_max < significant.radiosity
                         && share < SIGNIFICANT_POWER
                     {
                         continue;

@@ -54,30 +54,43 @@ pub struct Adapted {
     pub remaining: usize,
     /// Shading calls made (nodes and centroid checks).
     pub shading_calls: usize,
+    /// Elements of the largest mesh any round built.
+    pub peak_elements: usize,
 }
 
 /// Meshes the polygon, evaluates `shade` at the P2 nodes, and refines where
 /// the interpolant misses the centroid value by more than the tolerance,
 /// until no triangle does, the round limit or the triangle budget is
 /// reached, or `control` cancels.
-pub fn refine_adaptive<F>(
+///
+/// `admit` is asked, before each round shades, whether a mesh of that many
+/// elements (the largest built so far) fits the caller's budget; shading
+/// is the expensive part, so a budget exceeded stops before it.
+pub fn refine_adaptive<F, A>(
     outline: &ConvexPolygon2,
     constraints: &[MeshConstraint],
     points: &[DVec2],
     options: &AdaptOptions,
     control: &Control,
+    admit: A,
     shade: F,
 ) -> Result<Adapted, AdaptError>
 where
     F: Fn(DVec2, SideHint) -> Spectrum + Sync,
+    A: Fn(usize) -> bool,
 {
     let mut extra: Vec<DVec2> = points.to_vec();
     let memo = Memo::default();
     let shade = |p: DVec2, h: SideHint| memo.get(p, h, &shade);
     let mut round = 0;
+    let mut peak = 0;
     loop {
         round += 1;
         let mesh = build_mesh(outline, constraints, &extra, &options.mesh)?;
+        peak = peak.max(mesh.len());
+        if !admit(peak) {
+            return Err(AdaptError::Budget { elements: peak });
+        }
         let field = QuadraticField::build(&mesh, shade);
         let bad: Vec<DVec2> = (0..mesh.len())
             .into_par_iter()
@@ -106,6 +119,7 @@ where
                 field,
                 rounds: round,
                 shading_calls: memo.len(),
+                peak_elements: peak,
             });
         }
         control.check()?;
@@ -163,4 +177,86 @@ pub enum AdaptError {
     /// The run was cancelled.
     #[error(transparent)]
     Cancelled(#[from] Cancelled),
+    /// `admit` refused a mesh of this many elements.
+    #[error("a mesh of {elements} elements does not fit the element budget")]
+    Budget {
+        /// Elements of the mesh refused.
+        elements: usize,
+    },
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+
+    fn square() -> ConvexPolygon2 {
+        ConvexPolygon2::new(vec![
+            DVec2::new(0.0, 0.0),
+            DVec2::new(1.0, 0.0),
+            DVec2::new(1.0, 1.0),
+            DVec2::new(0.0, 1.0),
+        ])
+    }
+
+    fn options() -> AdaptOptions {
+        AdaptOptions {
+            tolerance: 1e-3,
+            floor: 1e-6,
+            max_rounds: 4,
+            mesh: MeshOptions::default(),
+        }
+    }
+
+    #[test]
+    fn a_refused_budget_stops_before_any_shading() {
+        let calls = AtomicUsize::new(0);
+        // A steep field, so every round finds triangles to refine.
+        let shade = |p: DVec2, _: SideHint| {
+            calls.fetch_add(1, Ordering::Relaxed);
+            Spectrum::splat((10.0 * p.x).exp())
+        };
+        let all = refine_adaptive(
+            &square(),
+            &[],
+            &[],
+            &options(),
+            &Control::none(),
+            |_| true,
+            shade,
+        )
+        .unwrap();
+        assert!(all.rounds > 1 && all.peak_elements >= all.mesh.len());
+        let shaded = calls.swap(0, Ordering::Relaxed);
+        assert!(shaded > 0);
+
+        let first = build_mesh(&square(), &[], &[], &options().mesh)
+            .unwrap()
+            .len();
+        let refused = refine_adaptive(
+            &square(),
+            &[],
+            &[],
+            &options(),
+            &Control::none(),
+            |k| k < first,
+            shade,
+        );
+        assert!(matches!(refused, Err(AdaptError::Budget { elements }) if elements == first));
+        assert_eq!(calls.load(Ordering::Relaxed), 0);
+
+        // Refused in a later round: only the rounds before it shaded.
+        let later = refine_adaptive(
+            &square(),
+            &[],
+            &[],
+            &options(),
+            &Control::none(),
+            |k| k <= first,
+            shade,
+        );
+        assert!(matches!(later, Err(AdaptError::Budget { elements }) if elements > first));
+        let before = calls.load(Ordering::Relaxed);
+        assert!(before > 0 && before < shaded, "{before} of {shaded}");
+    }
 }

@@ -237,6 +237,12 @@ pub fn local_pass(
     // when several polygons fail may).
     let elements = std::sync::atomic::AtomicUsize::new(0);
     control.progress("local pass", 0, Some(n as u64));
+    // Asked before a mesh is shaded, the expensive part: a budget exceeded
+    // by the meshes alone stops the pass before shading them (a 19-polygon
+    // scene with max_elements 50 took 1.8 s to fail, after shading every
+    // first mesh). Each polygon counts the largest mesh it built, which
+    // only grows, so a refusal here means the final sum would exceed too.
+    let admit = |k: usize| elements.load(Ordering::Relaxed) + k <= options.max_elements;
     let results: Vec<(PolygonSolution, f64, f64, usize)> = (0..n)
         .into_par_iter()
         .map(|id| {
@@ -250,8 +256,9 @@ pub fn local_pass(
                 &shader,
                 id,
                 control,
+                &admit,
             )?;
-            let k = r.0.mesh.len();
+            let k = r.3;
             if elements.fetch_add(k, Ordering::Relaxed) + k > options.max_elements {
                 return Err(LocalError::TooManyElements {
                     limit: options.max_elements,
@@ -330,6 +337,7 @@ fn mesh_polygon(
     shader: &Shader<'_>,
     id: PolygonId,
     control: &Control,
+    admit: &(dyn Fn(usize) -> bool + Sync),
 ) -> Result<(PolygonSolution, f64, f64, usize), LocalError> {
     let outline = &scene.polygons[id].outline;
     let constraints = constraints_for(discontinuities, options.discontinuities, id);
@@ -353,24 +361,31 @@ fn mesh_polygon(
             let mesh =
                 build_mesh(outline, &constraints, &points, &options.mesh).map_err(mesh_err)?;
             let tm = t0.elapsed().as_secs_f64();
+            let elements = mesh.len();
+            if !admit(elements) {
+                return Err(LocalError::TooManyElements {
+                    limit: options.max_elements,
+                });
+            }
             let t1 = Instant::now();
             let field = QuadraticField::build(&mesh, shade);
-            let calls = field.values.len();
             Ok((
                 PolygonSolution { mesh, field },
                 tm,
                 t1.elapsed().as_secs_f64(),
-                calls,
+                elements,
             ))
         }
         Some(adapt) => {
             let t0 = Instant::now();
-            let a = refine_adaptive(outline, &constraints, &points, adapt, control, shade)
+            let a = refine_adaptive(outline, &constraints, &points, adapt, control, admit, shade)
                 .map_err(|e| match e {
-                    AdaptError::Mesh(m) => mesh_err(m),
-                    AdaptError::Cancelled(c) => LocalError::Cancelled(c),
-                })?;
-            let calls = a.shading_calls;
+                AdaptError::Mesh(m) => mesh_err(m),
+                AdaptError::Cancelled(c) => LocalError::Cancelled(c),
+                AdaptError::Budget { .. } => LocalError::TooManyElements {
+                    limit: options.max_elements,
+                },
+            })?;
             Ok((
                 PolygonSolution {
                     mesh: a.mesh,
@@ -378,7 +393,7 @@ fn mesh_polygon(
                 },
                 0.0,
                 t0.elapsed().as_secs_f64(),
-                calls,
+                a.peak_elements,
             ))
         }
     }

@@ -779,3 +779,89 @@ fn exposed_area_under_thousands_of_covers_is_the_uncovered_area() {
         "exposed {exposed}, want {want}"
     );
 }
+
+/// A box, a prism standing against its +x face (one prism side lies on
+/// it) and a lamp whose plane cuts that face: the 15-polygon scene of a
+/// generated script (session 17) whose global pass at "low" took 10 s and
+/// 124,000 links. Only the part of the face in front of the lamp's plane
+/// sees the lamp, past the prism, so the first 16 rays between face and
+/// lamp that passed all started behind the plane and weighed nothing:
+/// V = 0, and the tolerance scale came from the next brightest polygon,
+/// 7,500 times too dark.
+fn lamp_plane_cutting_a_shadowed_face() -> (Scene, usize, usize) {
+    let v = DVec3::new;
+    let mut s = Scene::new();
+    let lamp = Material {
+        reflectance: Spectrum::new(0.99, 0.2, 0.8),
+        emission: Spectrum::splat(1e6),
+    };
+    let face = s
+        .add_box(v(-2.0, -1.75, -0.75), v(-1.5, 0.5, 0.75), grey(0.5))
+        .unwrap()[1];
+    s.add_prism(
+        &[
+            v(-1.0, -1.25, 1.75),
+            v(-0.75, 0.25, 1.25),
+            v(-1.5, 0.75, -0.75),
+            v(-1.5, 0.75, 1.25),
+        ],
+        v(0.0, -1.25, 0.0),
+        grey(0.5),
+    )
+    .unwrap();
+    let e = s
+        .add_quad(
+            v(1.0, -0.75, -0.5),
+            v(0.0, 1.75, -1.25),
+            v(-1.75, 0.25, 0.25),
+            lamp,
+        )
+        .unwrap();
+    (s, face, e)
+}
+
+/// Brightest reflected radiosity (B − E, largest channel) of any leaf.
+fn brightest_reflected_leaf(g: &penumbra::global::GlobalSolution, scene: &Scene) -> f64 {
+    g.hierarchy.brightest_reflected(
+        &scene
+            .polygons
+            .iter()
+            .map(|p| p.material.emission)
+            .collect::<Vec<_>>(),
+    )
+}
+
+#[test]
+fn a_link_whose_first_rays_weighed_nothing_does_not_set_the_tolerance_scale() {
+    let (s, face, e) = lamp_plane_cutting_a_shadowed_face();
+    let tracer = Tracer::new(&s);
+    // Initial linking tests such a primary pair again with more rays.
+    let l = initial_links(&s, &tracer, &LinkingOptions::default(), &Control::none()).unwrap();
+    let lit = l.per_receiver[face]
+        .iter()
+        .find(|k| k.source.polygon == e)
+        .expect("the face is linked to the lamp");
+    assert!(lit.v > 0.0, "V of face ← lamp is {}", lit.v);
+    // The global pass checks the scale itself: with no primary source
+    // linking retests nothing, and the face's link starts at V = 0.
+    for primary in [None, Some(vec![])] {
+        let opts = GlobalOptions {
+            accuracy: Accuracy::Low,
+            linking: LinkingOptions {
+                primary_sources: primary.clone(),
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let g = run(&s, None, &opts);
+        let brightest = brightest_reflected_leaf(&g, &s);
+        let scale = g.tolerance_scale.value();
+        let links = g.hierarchy.link_count();
+        // Measured: scale 198, brightest leaf 4,782 and 1,609 links; before
+        // the fix, 0.64, 4,782 and 123,818.
+        assert!(
+            brightest < 50.0 * scale && links < 10_000,
+            "primary {primary:?}: scale {scale}, brightest leaf {brightest}, {links} links"
+        );
+    }
+}
