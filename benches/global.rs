@@ -80,6 +80,38 @@ fn room() -> Scene {
     s
 }
 
+/// A box, a prism against its +x face and a lamp whose plane cuts that
+/// face (tests/it/global.rs, lamp_plane_cutting_a_shadowed_face): 15
+/// polygons whose global pass at low took 10 s while a dark link set the
+/// tolerance scale (session 18), 0.3 s after.
+fn lamp_plane_cutting_a_shadowed_face() -> Scene {
+    let v = DVec3::new;
+    let mut s = Scene::new();
+    let grey = Material::diffuse(Spectrum::splat(0.5));
+    let _ = s.add_box(v(-2.0, -1.75, -0.75), v(-1.5, 0.5, 0.75), grey);
+    let _ = s.add_prism(
+        &[
+            v(-1.0, -1.25, 1.75),
+            v(-0.75, 0.25, 1.25),
+            v(-1.5, 0.75, -0.75),
+            v(-1.5, 0.75, 1.25),
+        ],
+        v(0.0, -1.25, 0.0),
+        grey,
+    );
+    let lamp = Material {
+        reflectance: Spectrum::new(0.99, 0.2, 0.8),
+        emission: Spectrum::splat(1e6),
+    };
+    let _ = s.add_quad(
+        v(1.0, -0.75, -0.5),
+        v(0.0, 1.75, -1.25),
+        v(-1.75, 0.25, 0.25),
+        lamp,
+    );
+    s
+}
+
 fn bench(c: &mut Criterion) {
     let scene = room();
     let tracer = Tracer::new(&scene);
@@ -114,6 +146,15 @@ fn bench(c: &mut Criterion) {
     group.bench_function("global_pass_medium_room", |b| {
         b.iter(|| {
             global_pass_with_links(&scene, &tracer, &links, None, &opts, &control)
+                .expect("global pass")
+        })
+    });
+    let small = lamp_plane_cutting_a_shadowed_face();
+    let small_tracer = Tracer::new(&small);
+    let low = GlobalOptions::with_accuracy(penumbra::global::Accuracy::Low);
+    group.bench_function("global_pass_low_lamp_plane_cutting_a_face", |b| {
+        b.iter(|| {
+            penumbra::global::global_pass(&small, &small_tracer, None, &low, &control)
                 .expect("global pass")
         })
     });
