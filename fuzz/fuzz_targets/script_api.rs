@@ -13,11 +13,13 @@
 //! 4 bytes are mostly zeros: a 13-minute campaign stayed at 15,562 edges
 //! and never reached the global pass; with them, 31,869 in 73 s.
 //!
-//! Its programs run whole pipelines, so ASan's cost dominates: about 1.7
-//! programs a second with `-fork=2` on 2 cores, and under load some pass
-//! ASan's 10 s timeout that take 0.3–2.3 s without it. penumbra forbids
-//! `unsafe`, so long campaigns are better built without a sanitizer
-//! (`cargo +nightly fuzz build -s none script_api`: about 9.5 a second),
+//! Its programs run whole pipelines, so ASan's cost dominates: 1.5
+//! programs a second with `-fork=2` on 2 cores (session 18), and under
+//! load some pass ASan's 10 s timeout that take 0.3–2.3 s without it.
+//! penumbra forbids `unsafe`, so long campaigns are better built without a
+//! sanitizer (`cargo +nightly fuzz build -s none script_api`: 7.1 a
+//! second), then the corpus replayed once under ASan for the dependencies'
+//! `unsafe`,
 //! and the per-module coverage (`fuzz/tools/coverage_by_module.py`) read
 //! from a `-s leak` build, which is as fast and, unlike `-s none`, can
 //! symbolise `-print_coverage=1`.
