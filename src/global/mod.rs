@@ -521,18 +521,23 @@ pub fn global_pass_with_links(
     let mut rows: Vec<Option<Vec<solve::LeafRow>>> = vec![None; n];
     let bootstrap = ToleranceScale::Exitance(scene.brightest_exitance());
     let emitted = scene.emitted_power();
-    solve_all(
-        &mut hierarchy,
-        &mut rows,
-        &reflectance,
-        &emission,
-        options.solve_fraction * bootstrap.value(),
-        min_area,
-        solve::Descent::never(tracer, emitted),
-        options,
-        control,
-        &mut stats,
-    )?;
+    let first_solve = |hierarchy: &mut Hierarchy,
+                       rows: &mut [Option<Vec<solve::LeafRow>>],
+                       stats: &mut GlobalStats| {
+        solve_all(
+            hierarchy,
+            rows,
+            &reflectance,
+            &emission,
+            options.solve_fraction * bootstrap.value(),
+            min_area,
+            solve::Descent::never(tracer, emitted),
+            options,
+            control,
+            stats,
+        )
+    };
+    first_solve(&mut hierarchy, &mut rows, &mut stats)?;
     let mut scale = ToleranceScale::of(&hierarchy, &emission).unwrap_or(bootstrap);
     // The scale is only as good as the first solve's visibilities. A
     // partial link whose rays all found V = 0 but which, visible, would
@@ -557,18 +562,7 @@ pub fn global_pass_with_links(
         control,
     )?;
     if dark > 0 {
-        solve_all(
-            &mut hierarchy,
-            &mut rows,
-            &reflectance,
-            &emission,
-            options.solve_fraction * bootstrap.value(),
-            min_area,
-            solve::Descent::never(tracer, emitted),
-            options,
-            control,
-            &mut stats,
-        )?;
+        first_solve(&mut hierarchy, &mut rows, &mut stats)?;
         scale = ToleranceScale::of(&hierarchy, &emission).unwrap_or(bootstrap);
     }
     let epsilon = tolerance * scale.value();
