@@ -1,10 +1,27 @@
 //! Composite builders: quads, boxes, prisms, pyramids and rooms, all through
-//! [`Scene::add_polygon`].
+//! [`Scene::add_polygon`]. Each adds all of its faces or, on an error,
+//! none: a script that catches the error goes on with the scene it had.
 
 use super::{Material, PolygonId, Scene, SceneError};
 use crate::geom::DVec3;
 
 impl Scene {
+    /// Runs `build`, and on an error removes the polygons and diagnostics it
+    /// added. A prism whose sixth face was degenerate left its first five
+    /// in the scene (found by the `script_api` fuzzer).
+    fn all_or_nothing<T>(
+        &mut self,
+        build: impl FnOnce(&mut Scene) -> Result<T, SceneError>,
+    ) -> Result<T, SceneError> {
+        let (polygons, diagnostics) = (self.polygons.len(), self.diagnostics.len());
+        let built = build(self);
+        if built.is_err() {
+            self.polygons.truncate(polygons);
+            self.diagnostics.truncate(diagnostics);
+        }
+        built
+    }
+
     /// Adds the parallelogram with corners o, o+u, o+u+v, o+v; front = u × v.
     pub fn add_quad(
         &mut self,
@@ -64,16 +81,18 @@ impl Scene {
             (lo, dy, dx),
             (lo + dz, dx, dy),
         ];
-        let mut ids = Vec::with_capacity(6);
-        for (o, u, v) in faces {
-            let id = if inward {
-                self.add_quad(o, v, u, material)?
-            } else {
-                self.add_quad(o, u, v, material)?
-            };
-            ids.push(id);
-        }
-        Ok(ids)
+        self.all_or_nothing(|s| {
+            faces
+                .into_iter()
+                .map(|(o, u, v)| {
+                    if inward {
+                        s.add_quad(o, v, u, material)
+                    } else {
+                        s.add_quad(o, u, v, material)
+                    }
+                })
+                .collect()
+        })
     }
 
     /// Adds a prism: the base polygon (counter-clockwise seen from the side
@@ -89,17 +108,19 @@ impl Scene {
         if k < 3 {
             return Err(SceneError::TooFewVertices(k));
         }
-        let mut ids = Vec::with_capacity(k + 2);
-        let bottom: Vec<DVec3> = base.iter().rev().copied().collect();
-        ids.extend(self.add_polygon(&bottom, material)?);
-        let top: Vec<DVec3> = base.iter().map(|&p| p + height).collect();
-        ids.extend(self.add_polygon(&top, material)?);
-        for i in 0..k {
-            let a = base[i];
-            let b = base[(i + 1) % k];
-            ids.extend(self.add_polygon(&[a, b, b + height, a + height], material)?);
-        }
-        Ok(ids)
+        self.all_or_nothing(|s| {
+            let mut ids = Vec::with_capacity(k + 2);
+            let bottom: Vec<DVec3> = base.iter().rev().copied().collect();
+            ids.extend(s.add_polygon(&bottom, material)?);
+            let top: Vec<DVec3> = base.iter().map(|&p| p + height).collect();
+            ids.extend(s.add_polygon(&top, material)?);
+            for i in 0..k {
+                let a = base[i];
+                let b = base[(i + 1) % k];
+                ids.extend(s.add_polygon(&[a, b, b + height, a + height], material)?);
+            }
+            Ok(ids)
+        })
     }
 
     /// Adds a pyramid: the base polygon (counter-clockwise seen from the
@@ -115,13 +136,15 @@ impl Scene {
         if k < 3 {
             return Err(SceneError::TooFewVertices(k));
         }
-        let mut ids = Vec::with_capacity(k + 1);
-        let bottom: Vec<DVec3> = base.iter().rev().copied().collect();
-        ids.extend(self.add_polygon(&bottom, material)?);
-        for i in 0..k {
-            ids.extend(self.add_polygon(&[base[i], base[(i + 1) % k], apex], material)?);
-        }
-        Ok(ids)
+        self.all_or_nothing(|s| {
+            let mut ids = Vec::with_capacity(k + 1);
+            let bottom: Vec<DVec3> = base.iter().rev().copied().collect();
+            ids.extend(s.add_polygon(&bottom, material)?);
+            for i in 0..k {
+                ids.extend(s.add_polygon(&[base[i], base[(i + 1) % k], apex], material)?);
+            }
+            Ok(ids)
+        })
     }
 }
 
@@ -211,6 +234,34 @@ mod tests {
             s.add_polygon(&[DVec3::ZERO, DVec3::X, DVec3::Y], bad),
             Err(SceneError::Reflectance { .. })
         ));
+    }
+
+    #[test]
+    fn a_builder_that_fails_adds_nothing() {
+        let mut s = Scene::new();
+        s.add_quad(DVec3::ZERO, DVec3::X, DVec3::Z, grey()).unwrap();
+        let p = DVec3::new;
+        // A non-convex base (split, with a warning) whose last two points
+        // coincide: base, top and three sides are fine, the fourth side
+        // is a segment.
+        let base = [
+            p(0.0, 0.0, 0.0),
+            p(2.0, 0.0, 0.0),
+            p(1.0, 0.0, 0.5),
+            p(1.0, 0.0, 2.0),
+            p(1.0, 0.0, 2.0),
+        ];
+        let err = s.add_prism(&base, p(0.0, -1.0, 0.0), grey());
+        assert_eq!(err, Err(SceneError::TooFewVertices(2)));
+        let apex = p(0.0, 0.0, 1.0);
+        // Base and first side, then a side with the apex on its base edge.
+        let err = s.add_pyramid(&[p(0.0, 0.0, 0.0), p(1.0, 0.0, 0.0), apex], apex, grey());
+        assert_eq!(err, Err(SceneError::TooFewVertices(2)));
+        // The ±x faces, then a flat −y face.
+        let err = s.add_box(DVec3::ZERO, p(0.0, 1.0, 1.0), grey());
+        assert_eq!(err, Err(SceneError::TooFewVertices(2)));
+        assert_eq!(s.polygon_count(), 1);
+        assert!(s.diagnostics.is_empty(), "{:?}", s.diagnostics);
     }
 
     #[test]

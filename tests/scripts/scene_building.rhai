@@ -78,3 +78,13 @@ t::assert_true(caught.contains("reflectance"), `reflectance range error: ${caugh
 caught = "";
 try { s.polygon(1000); } catch (e) { caught = e; }
 t::assert_true(caught.contains("no polygon 1000"), `bad id error: ${caught}`);
+
+// A builder that fails adds none of its faces: this prism's base and top
+// and three sides are fine, its fourth side (a repeated base point) is not.
+let before = s.polygon_count();
+caught = "";
+try {
+    s.add_prism([[0, 0, 0], [2, 0, 0], [1, 0, 0.5], [1, 0, 2], [1, 0, 2]], -1.0, grey);
+} catch (e) { caught = e; }
+t::assert_true(caught.contains("at least 3 distinct vertices"), `prism error: ${caught}`);
+t::assert_eq(s.polygon_count(), before, "a failed add_prism leaves the scene as it was");
