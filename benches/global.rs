@@ -112,6 +112,83 @@ fn lamp_plane_cutting_a_shadowed_face() -> Scene {
     s
 }
 
+/// Two prisms of blue ρ = 0.99 (tests/it/global.rs,
+/// rows_reuse_leaf_visibility_when_redescending): the second glows with
+/// E = 1, so the light reflected in blue is about 100 times the emitted
+/// power and almost every row term counts as significant, with the most
+/// rays per estimate. Found by the `script_api` fuzzer (session 18): 200
+/// leaves whose global pass at medium took 5.0 s, 3.0 s once the final
+/// re-descent reused the rows' leaf visibilities (session 19).
+fn bright_blue_prisms() -> Scene {
+    let v = DVec3::new;
+    let mut s = Scene::new();
+    let blue = Material::diffuse(Spectrum::new(0.2, 0.5, 0.99));
+    // What a prism on a base with a repeated point left before builders
+    // were all-or-nothing: base and top (two triangles each) and three of
+    // its four sides, open on the fourth.
+    let faces = [
+        [
+            v(-2.0, 1.25, -2.0),
+            v(-2.0, -2.0, -2.0),
+            v(1.75, 0.5, -0.25),
+        ]
+        .to_vec(),
+        [v(1.75, 0.5, -0.25), v(2.0, 0.0, 1.25), v(-2.0, 1.25, -2.0)].to_vec(),
+        [
+            v(-2.0, -0.75, -2.0),
+            v(2.0, -2.0, 1.25),
+            v(1.75, -1.5, -0.25),
+        ]
+        .to_vec(),
+        [
+            v(-2.0, -0.75, -2.0),
+            v(1.75, -1.5, -0.25),
+            v(-2.0, -4.0, -2.0),
+        ]
+        .to_vec(),
+        [
+            v(-2.0, 1.25, -2.0),
+            v(2.0, 0.0, 1.25),
+            v(2.0, -2.0, 1.25),
+            v(-2.0, -0.75, -2.0),
+        ]
+        .to_vec(),
+        [
+            v(2.0, 0.0, 1.25),
+            v(1.75, 0.5, -0.25),
+            v(1.75, -1.5, -0.25),
+            v(2.0, -2.0, 1.25),
+        ]
+        .to_vec(),
+        [
+            v(1.75, 0.5, -0.25),
+            v(-2.0, -2.0, -2.0),
+            v(-2.0, -4.0, -2.0),
+            v(1.75, -1.5, -0.25),
+        ]
+        .to_vec(),
+    ];
+    for face in &faces {
+        let _ = s.add_polygon(face, blue);
+    }
+    let glowing = Material {
+        reflectance: Spectrum::new(0.2, 0.2, 0.99),
+        emission: Spectrum::splat(1.0),
+    };
+    let _ = s.add_prism(
+        &[
+            v(1.25, 0.5, 0.0),
+            v(1.25, 1.0, -0.25),
+            v(2.0, 2.0, -0.25),
+            v(1.5, 1.0, 1.25),
+            v(-1.5, 2.0, 0.0),
+        ],
+        v(0.0, 0.25, 0.0),
+        glowing,
+    );
+    s
+}
+
 fn bench(c: &mut Criterion) {
     let scene = room();
     let tracer = Tracer::new(&scene);
@@ -155,6 +232,32 @@ fn bench(c: &mut Criterion) {
     group.bench_function("global_pass_low_lamp_plane_cutting_a_face", |b| {
         b.iter(|| {
             penumbra::global::global_pass(&small, &small_tracer, None, &low, &control)
+                .expect("global pass")
+        })
+    });
+    let blue = bright_blue_prisms();
+    let blue_tracer = Tracer::new(&blue);
+    let blue_opts = GlobalOptions {
+        min_area: Some(0.05),
+        linking: LinkingOptions {
+            primary_sources: Some(Vec::new()),
+            cull_threshold: 0.0,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let g = penumbra::global::global_pass(&blue, &blue_tracer, None, &blue_opts, &control)
+        .expect("global pass");
+    eprintln!(
+        "bright blue prisms: {} polygons, {} leaves, {} links, global {:.2} s",
+        blue.polygons.len(),
+        g.stats.leaf_nodes,
+        g.stats.total_links,
+        g.stats.seconds_total - g.stats.seconds_linking
+    );
+    group.bench_function("global_pass_medium_bright_blue_prisms", |b| {
+        b.iter(|| {
+            penumbra::global::global_pass(&blue, &blue_tracer, None, &blue_opts, &control)
                 .expect("global pass")
         })
     });

@@ -48,6 +48,7 @@ use crate::linking::{InitialLinks, LinkingOptions, initial_links};
 use crate::scene::{PolygonId, Scene, Spectrum};
 use crate::trace::Tracer;
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
 /// Why a global pass (or initial linking) stopped.
@@ -521,6 +522,7 @@ pub fn global_pass_with_links(
     let mut rows: Vec<Option<Vec<solve::LeafRow>>> = vec![None; n];
     let bootstrap = ToleranceScale::Exitance(scene.brightest_exitance());
     let emitted = scene.emitted_power();
+    let row_rays = AtomicU64::new(0);
     let first_solve = |hierarchy: &mut Hierarchy,
                        rows: &mut [Option<Vec<solve::LeafRow>>],
                        stats: &mut GlobalStats| {
@@ -531,7 +533,7 @@ pub fn global_pass_with_links(
             &emission,
             options.solve_fraction * bootstrap.value(),
             min_area,
-            solve::Descent::never(tracer, emitted),
+            solve::Descent::never(tracer, &row_rays, emitted),
             options,
             control,
             stats,
@@ -558,7 +560,7 @@ pub fn global_pass_with_links(
         },
         RETEST_RAYS,
         min_area,
-        solve::Descent::never(tracer, emitted),
+        solve::Descent::never(tracer, &row_rays, emitted),
         control,
     )?;
     if dark > 0 {
@@ -567,7 +569,7 @@ pub fn global_pass_with_links(
     }
     let epsilon = tolerance * scale.value();
     let solve_threshold = options.solve_fraction * scale.value();
-    let descent = solve::Descent::new(tracer, solve::SOURCE_DESCENT * epsilon, emitted);
+    let descent = solve::Descent::new(tracer, &row_rays, solve::SOURCE_DESCENT * epsilon, emitted);
     for _ in 0..options.max_iterations {
         control.check()?;
         let t0 = Instant::now();
@@ -626,6 +628,7 @@ pub fn global_pass_with_links(
     // sources still dark, so the last solve descends every row again (the
     // geometric factors, most of a row's cost, are kept).
     {
+        let t3 = Instant::now();
         let snapshot = refine::Snapshot::take(&hierarchy.trees, min_area);
         hierarchy
             .trees
@@ -637,6 +640,8 @@ pub fn global_pass_with_links(
                     solve::redescend(t, reflectance[p], r, &snapshot, descent);
                 }
             });
+        // Building rows is the solve's cost (`solve_all` times its own).
+        stats.seconds_solve += t3.elapsed().as_secs_f64();
         solve_all(
             &mut hierarchy,
             &mut rows,
@@ -651,6 +656,7 @@ pub fn global_pass_with_links(
         )?;
     }
     stats.converged = stats.final_change <= solve_threshold;
+    stats.row_rays = row_rays.load(Ordering::Relaxed);
     // The final report (done = total) ends the stage's spinner.
     let iterations = stats.refinement_iterations as u64;
     control.progress("global pass", iterations, Some(iterations));

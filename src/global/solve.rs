@@ -69,6 +69,7 @@ use crate::formfactor::{
 use crate::geom::DVec3;
 use crate::scene::{PolygonId, Spectrum};
 use crate::trace::Tracer;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// A row term is split over its source's children when c·(B_max − B_min)
 /// exceeds this fraction of ε (see the module doc). At 0.05 the open box's
@@ -118,6 +119,8 @@ const ENERGY_DESCENT: f64 = 1e-5;
 #[derive(Clone, Copy)]
 pub(crate) struct Descent<'a> {
     pub tracer: &'a Tracer,
+    /// Rays traced for rows so far (reported as `GlobalStats::row_rays`).
+    rays: &'a AtomicU64,
     /// Absolute threshold on c·(B_max − B_min); infinite: never descend.
     threshold: f64,
     /// Absolute threshold on the power a term could misplace
@@ -131,9 +134,15 @@ pub(crate) struct Descent<'a> {
 impl<'a> Descent<'a> {
     /// Descends terms above `threshold` (an irradiance) and terms that
     /// carry enough of `emitted_power` (the scene's, largest channel).
-    pub fn new(tracer: &'a Tracer, threshold: f64, emitted_power: f64) -> Descent<'a> {
+    pub fn new(
+        tracer: &'a Tracer,
+        rays: &'a AtomicU64,
+        threshold: f64,
+        emitted_power: f64,
+    ) -> Descent<'a> {
         Descent {
             tracer,
+            rays,
             threshold,
             power_threshold: ENERGY_DESCENT * emitted_power,
             rays_power: DESCENT_POWER * emitted_power,
@@ -143,9 +152,10 @@ impl<'a> Descent<'a> {
     /// Never descends: every term gathers its source's average. Terms that
     /// carry enough of `emitted_power` still get accurate factors (rows
     /// built now are kept while their tree does not change).
-    pub fn never(tracer: &'a Tracer, emitted_power: f64) -> Descent<'a> {
+    pub fn never(tracer: &'a Tracer, rays: &'a AtomicU64, emitted_power: f64) -> Descent<'a> {
         Descent {
             tracer,
+            rays,
             threshold: f64::INFINITY,
             power_threshold: f64::INFINITY,
             rays_power: DESCENT_POWER * emitted_power,
@@ -231,8 +241,19 @@ struct Origin {
     /// The leaf's own visibility of the source when the link is partial
     /// and held by an ancestor (else the link's V is used).
     v: Option<f64>,
+    /// The ray estimate behind `v`, before the exposed-part correction:
+    /// kept so that [`redescend`] reuses it instead of tracing the same
+    /// rays again (same seed) when it would ask for no more.
+    seen: Option<Seen>,
     /// Range of `LeafRow::parts`.
     parts: (u32, u32),
+}
+
+/// A leaf's ray estimate of the fraction of a source it sees.
+#[derive(Clone, Copy, Debug)]
+struct Seen {
+    fraction: f64,
+    rays: u32,
 }
 
 /// How many origins [`leaf_rows`] makes for `tree`: every leaf gathers
@@ -296,6 +317,7 @@ pub(crate) fn leaf_rows(
                 link,
                 f,
                 v: None,
+                seen: None,
                 parts: (0, 0),
             };
             row.origins.reserve(path.len() + n.links.len());
@@ -357,6 +379,7 @@ pub(crate) fn add_origins(
                     link: k,
                     f,
                     v: None,
+                    seen: None,
                     parts: (0, 0),
                 });
             }
@@ -421,9 +444,10 @@ fn fill_parts(
     for o in &mut row.origins {
         let link = &tree.nodes[o.node as usize].links[o.link as usize];
         o.v = if o.node != i {
+            let seen = leaf_visibility(&receiver, link, o.f, snapshot, descent, o.seen);
+            o.seen = seen.or(o.seen);
             // Over the leaf's exposed part, like a held link's V.
-            leaf_visibility(&receiver, link, o.f, snapshot, descent)
-                .map(|v| tree.nodes[i as usize].exposed_visibility(v))
+            seen.map(|s| tree.nodes[i as usize].exposed_visibility(s.fraction))
         } else {
             None
         };
@@ -479,15 +503,17 @@ impl ReceiverLeaf<'_> {
     /// of polygon `polygon` (`outline`, `normal`) that get through.
     fn seen_fraction(
         &self,
-        tracer: &Tracer,
+        descent: Descent<'_>,
         polygon: PolygonId,
         outline: &[DVec3],
         normal: DVec3,
         rays: u32,
         seed: u64,
     ) -> f64 {
+        // One add per estimate, not per ray: estimates are 8+ rays.
+        descent.rays.fetch_add(u64::from(rays), Ordering::Relaxed);
         ray_visibility(
-            tracer,
+            descent.tracer,
             VisNode {
                 polygon: self.node.polygon,
                 outline: self.outline,
@@ -594,14 +620,16 @@ fn share_factor(
 /// A link's V is the average over its receiver node; a leaf of that node
 /// can see much more or much less (the footprint of a box on a floor sees
 /// nothing), and with the ancestor's V the leaf's row sums would not be its
-/// own.
+/// own. An estimate `previous` of as many rays or more is returned as it
+/// is: the rays would be the same (same seed) or fewer.
 fn leaf_visibility(
     leaf: &ReceiverLeaf<'_>,
     link: &Link,
     f: f64,
     snapshot: &Snapshot,
     descent: Descent<'_>,
-) -> Option<f64> {
+    previous: Option<Seen>,
+) -> Option<Seen> {
     if link.visibility != Visibility::Partial {
         return None;
     }
@@ -610,6 +638,10 @@ fn leaf_visibility(
     if !descent.exceeds(irradiance, leaf.area) {
         return None;
     }
+    let rays = descent.rays_for(leaf.area * irradiance, LEAF_RAYS, MAX_LEAF_RAYS);
+    if let Some(seen) = previous.filter(|s| s.rays >= rays) {
+        return Some(seen);
+    }
     let seed = seed_from(&[
         leaf.node.polygon as u64,
         u64::from(leaf.node.node),
@@ -617,14 +649,15 @@ fn leaf_visibility(
         u64::from(link.source.node),
         0x1eaf,
     ]);
-    Some(leaf.seen_fraction(
-        descent.tracer,
+    let fraction = leaf.seen_fraction(
+        descent,
         link.source.polygon,
         &view.outline,
         snapshot.normals[link.source.polygon],
-        descent.rays_for(leaf.area * irradiance, LEAF_RAYS, MAX_LEAF_RAYS),
+        rays,
         seed,
-    ))
+    );
+    Some(Seen { fraction, rays })
 }
 
 /// Splits the term of `link` (coefficient `c` on the leaf) over the
@@ -679,7 +712,7 @@ fn descend(
                     cref.polygon as u64,
                     u64::from(cref.node),
                 ]);
-                w *= leaf.seen_fraction(descent.tracer, cref.polygon, outline, sn, rays, seed);
+                w *= leaf.seen_fraction(descent, cref.polygon, outline, sn, rays, seed);
             }
             (cref, w.max(0.0))
         });

@@ -30,6 +30,11 @@ pub struct GlobalStats {
     /// Estimated remaining error of the last solve (largest leaf change
     /// extrapolated over the Jacobi tail, largest channel).
     pub final_change: f64,
+    /// Rays traced building gather rows: the leaves' own visibilities of
+    /// their ancestors' partial links and the descent into non-uniform
+    /// sources (the solve's main cost where sources are bright and
+    /// partly hidden).
+    pub row_rays: u64,
     /// True when the last refinement changed nothing and the last solve met
     /// its threshold (false when the iteration limit stopped it).
     pub converged: bool,
@@ -39,7 +44,7 @@ pub struct GlobalStats {
     pub seconds_setup: f64,
     /// Seconds refining links.
     pub seconds_refine: f64,
-    /// Seconds gathering and push–pull.
+    /// Seconds building gather rows, gathering and push–pull.
     pub seconds_solve: f64,
     /// Seconds of the whole pass.
     pub seconds_total: f64,
@@ -65,6 +70,7 @@ impl GlobalStats {
             ("refinement_iterations", self.refinement_iterations as f64),
             ("solve_sweeps", self.solve_sweeps as f64),
             ("visibility_resampled", self.visibility_resampled as f64),
+            ("row_rays", self.row_rays as f64),
             ("final_change", self.final_change),
             ("converged", if self.converged { 1.0 } else { 0.0 }),
             ("seconds_linking", self.seconds_linking),

@@ -253,6 +253,10 @@ fn stats(g: &GlobalHandle) -> Map {
     m.insert("average_depth".into(), Dynamic::from_float(s.average_depth));
     m.insert("iterations".into(), int(s.refinement_iterations));
     m.insert("solve_sweeps".into(), int(s.solve_sweeps));
+    m.insert(
+        "row_rays".into(),
+        Dynamic::from_int(i64::try_from(s.row_rays).unwrap_or(i64::MAX)),
+    );
     m.insert("final_change".into(), Dynamic::from_float(s.final_change));
     m.insert("converged".into(), Dynamic::from_bool(s.converged));
     m.insert(
@@ -373,7 +377,7 @@ pub fn register(engine: &mut Engine, ctx: &ScriptContext) {
         .register_into_engine(engine, |g: &mut GlobalHandle, id: i64| leaves(g, id));
     FuncRegistration::new("stats")
         .with_comments([
-            "/// Statistics named as in the paper's tables: `#{ input_polygons, discontinuity_segments, initial_links, links_after_culling, total_links, total_nodes, leaf_nodes, average_depth, iterations, solve_sweeps, final_change, converged, tolerance, epsilon, min_area, seconds: #{ discontinuities, linking, setup, refine, solve, total }, node_bytes, link_bytes, memory_bytes }`.",
+            "/// Statistics named as in the paper's tables: `#{ input_polygons, discontinuity_segments, initial_links, links_after_culling, total_links, total_nodes, leaf_nodes, average_depth, iterations, solve_sweeps, row_rays, final_change, converged, tolerance, epsilon, min_area, seconds: #{ discontinuities, linking, setup, refine, solve, total }, node_bytes, link_bytes, memory_bytes }`.",
         ])
         .with_params_info(["Map"])
         .register_into_engine(engine, |g: &mut GlobalHandle| stats(g));

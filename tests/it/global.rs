@@ -865,3 +865,108 @@ fn a_link_whose_first_rays_weighed_nothing_does_not_set_the_tolerance_scale() {
         );
     }
 }
+
+/// Two prisms of blue ρ = 0.99, the second glowing with E = 1
+/// (benches/global.rs has the same scene): the blue light reflected is
+/// about 100 times the emitted power, so nearly every row term counts as
+/// significant and gets the most rays per estimate. Found by the
+/// `script_api` fuzzer.
+fn bright_blue_prisms() -> Scene {
+    let v = DVec3::new;
+    let mut s = Scene::new();
+    let blue = Material::diffuse(Spectrum::new(0.2, 0.5, 0.99));
+    // What a prism on a base with a repeated point left before builders
+    // were all-or-nothing: base and top (two triangles each) and three of
+    // its four sides, open on the fourth.
+    let faces = [
+        [
+            v(-2.0, 1.25, -2.0),
+            v(-2.0, -2.0, -2.0),
+            v(1.75, 0.5, -0.25),
+        ]
+        .to_vec(),
+        [v(1.75, 0.5, -0.25), v(2.0, 0.0, 1.25), v(-2.0, 1.25, -2.0)].to_vec(),
+        [
+            v(-2.0, -0.75, -2.0),
+            v(2.0, -2.0, 1.25),
+            v(1.75, -1.5, -0.25),
+        ]
+        .to_vec(),
+        [
+            v(-2.0, -0.75, -2.0),
+            v(1.75, -1.5, -0.25),
+            v(-2.0, -4.0, -2.0),
+        ]
+        .to_vec(),
+        [
+            v(-2.0, 1.25, -2.0),
+            v(2.0, 0.0, 1.25),
+            v(2.0, -2.0, 1.25),
+            v(-2.0, -0.75, -2.0),
+        ]
+        .to_vec(),
+        [
+            v(2.0, 0.0, 1.25),
+            v(1.75, 0.5, -0.25),
+            v(1.75, -1.5, -0.25),
+            v(2.0, -2.0, 1.25),
+        ]
+        .to_vec(),
+        [
+            v(1.75, 0.5, -0.25),
+            v(-2.0, -2.0, -2.0),
+            v(-2.0, -4.0, -2.0),
+            v(1.75, -1.5, -0.25),
+        ]
+        .to_vec(),
+    ];
+    for face in &faces {
+        let _ = s.add_polygon(face, blue).unwrap();
+    }
+    let glowing = Material {
+        reflectance: Spectrum::new(0.2, 0.2, 0.99),
+        emission: Spectrum::splat(1.0),
+    };
+    s.add_prism(
+        &[
+            v(1.25, 0.5, 0.0),
+            v(1.25, 1.0, -0.25),
+            v(2.0, 2.0, -0.25),
+            v(1.5, 1.0, 1.25),
+            v(-1.5, 2.0, 0.0),
+        ],
+        v(0.0, 0.25, 0.0),
+        glowing,
+    )
+    .unwrap();
+    s
+}
+
+#[test]
+fn rows_reuse_leaf_visibility_when_redescending() {
+    let s = bright_blue_prisms();
+    let opts = GlobalOptions {
+        min_area: Some(0.05),
+        linking: LinkingOptions {
+            primary_sources: Some(Vec::new()),
+            cull_threshold: 0.0,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let g = run(&s, None, &opts);
+    let st = &g.stats;
+    eprintln!(
+        "{} polygons, {} leaves, {} links, {} row rays, solve {:.2} s of {:.2} s",
+        s.polygons.len(),
+        st.leaf_nodes,
+        st.total_links,
+        st.row_rays,
+        st.seconds_solve,
+        st.seconds_total
+    );
+    // The final re-descent of every row asked again for the leaves'
+    // visibilities of their ancestors' partial links, with the same seeds:
+    // 14.5 M rays in all, 10.1 M when it reuses them.
+    assert!(st.row_rays < 12_000_000, "{} row rays", st.row_rays);
+}
