@@ -1,6 +1,8 @@
 //! Benchmarks: initial linking and the global pass at medium accuracy on a
 //! generated ~1,700-polygon room with boxes (tiled walls, a grid of boxes,
-//! two area lights), the size of the paper's exhibit room (§7).
+//! two area lights), the size of the paper's exhibit room (§7); and the
+//! global pass on the small scenes the fuzzers found slow
+//! (`tests/it/found_scenes.rs`).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use penumbra::control::Control;
@@ -80,114 +82,8 @@ fn room() -> Scene {
     s
 }
 
-/// A box, a prism against its +x face and a lamp whose plane cuts that
-/// face (tests/it/global.rs, lamp_plane_cutting_a_shadowed_face): 15
-/// polygons whose global pass at low took 10 s while a dark link set the
-/// tolerance scale (session 18), 0.3 s after.
-fn lamp_plane_cutting_a_shadowed_face() -> Scene {
-    let v = DVec3::new;
-    let mut s = Scene::new();
-    let grey = Material::diffuse(Spectrum::splat(0.5));
-    let _ = s.add_box(v(-2.0, -1.75, -0.75), v(-1.5, 0.5, 0.75), grey);
-    let _ = s.add_prism(
-        &[
-            v(-1.0, -1.25, 1.75),
-            v(-0.75, 0.25, 1.25),
-            v(-1.5, 0.75, -0.75),
-            v(-1.5, 0.75, 1.25),
-        ],
-        v(0.0, -1.25, 0.0),
-        grey,
-    );
-    let lamp = Material {
-        reflectance: Spectrum::new(0.99, 0.2, 0.8),
-        emission: Spectrum::splat(1e6),
-    };
-    let _ = s.add_quad(
-        v(1.0, -0.75, -0.5),
-        v(0.0, 1.75, -1.25),
-        v(-1.75, 0.25, 0.25),
-        lamp,
-    );
-    s
-}
-
-/// Two prisms of blue ρ = 0.99 (tests/it/global.rs,
-/// rows_reuse_leaf_visibility_when_redescending): the second glows with
-/// E = 1, so the light reflected in blue is about 100 times the emitted
-/// power and almost every row term counts as significant, with the most
-/// rays per estimate. Found by the `script_api` fuzzer (session 18): 200
-/// leaves whose global pass at medium took 5.0 s, 3.0 s once the final
-/// re-descent reused the rows' leaf visibilities (session 19).
-fn bright_blue_prisms() -> Scene {
-    let v = DVec3::new;
-    let mut s = Scene::new();
-    let blue = Material::diffuse(Spectrum::new(0.2, 0.5, 0.99));
-    // What a prism on a base with a repeated point left before builders
-    // were all-or-nothing: base and top (two triangles each) and three of
-    // its four sides, open on the fourth.
-    let faces = [
-        [
-            v(-2.0, 1.25, -2.0),
-            v(-2.0, -2.0, -2.0),
-            v(1.75, 0.5, -0.25),
-        ]
-        .to_vec(),
-        [v(1.75, 0.5, -0.25), v(2.0, 0.0, 1.25), v(-2.0, 1.25, -2.0)].to_vec(),
-        [
-            v(-2.0, -0.75, -2.0),
-            v(2.0, -2.0, 1.25),
-            v(1.75, -1.5, -0.25),
-        ]
-        .to_vec(),
-        [
-            v(-2.0, -0.75, -2.0),
-            v(1.75, -1.5, -0.25),
-            v(-2.0, -4.0, -2.0),
-        ]
-        .to_vec(),
-        [
-            v(-2.0, 1.25, -2.0),
-            v(2.0, 0.0, 1.25),
-            v(2.0, -2.0, 1.25),
-            v(-2.0, -0.75, -2.0),
-        ]
-        .to_vec(),
-        [
-            v(2.0, 0.0, 1.25),
-            v(1.75, 0.5, -0.25),
-            v(1.75, -1.5, -0.25),
-            v(2.0, -2.0, 1.25),
-        ]
-        .to_vec(),
-        [
-            v(1.75, 0.5, -0.25),
-            v(-2.0, -2.0, -2.0),
-            v(-2.0, -4.0, -2.0),
-            v(1.75, -1.5, -0.25),
-        ]
-        .to_vec(),
-    ];
-    for face in &faces {
-        let _ = s.add_polygon(face, blue);
-    }
-    let glowing = Material {
-        reflectance: Spectrum::new(0.2, 0.2, 0.99),
-        emission: Spectrum::splat(1.0),
-    };
-    let _ = s.add_prism(
-        &[
-            v(1.25, 0.5, 0.0),
-            v(1.25, 1.0, -0.25),
-            v(2.0, 2.0, -0.25),
-            v(1.5, 1.0, 1.25),
-            v(-1.5, 2.0, 0.0),
-        ],
-        v(0.0, 0.25, 0.0),
-        glowing,
-    );
-    s
-}
+#[path = "../tests/it/found_scenes.rs"]
+mod found_scenes;
 
 fn bench(c: &mut Criterion) {
     let scene = room();
@@ -226,7 +122,10 @@ fn bench(c: &mut Criterion) {
                 .expect("global pass")
         })
     });
-    let small = lamp_plane_cutting_a_shadowed_face();
+    // A box, a prism against its +x face and a lamp whose plane cuts that
+    // face: 10 s at low while a dark link set the tolerance scale (session
+    // 18), 0.3 s after.
+    let (small, _, _) = found_scenes::lamp_plane_cutting_a_shadowed_face();
     let small_tracer = Tracer::new(&small);
     let low = GlobalOptions::with_accuracy(penumbra::global::Accuracy::Low);
     group.bench_function("global_pass_low_lamp_plane_cutting_a_face", |b| {
@@ -235,17 +134,12 @@ fn bench(c: &mut Criterion) {
                 .expect("global pass")
         })
     });
-    let blue = bright_blue_prisms();
+    // Blue ρ = 0.99 on every face, 11 faces glowing: 5.0 s at medium
+    // while the final re-descent traced every leaf visibility again
+    // (session 19), 3.0 s after.
+    let blue = found_scenes::bright_blue_prisms();
     let blue_tracer = Tracer::new(&blue);
-    let blue_opts = GlobalOptions {
-        min_area: Some(0.05),
-        linking: LinkingOptions {
-            primary_sources: Some(Vec::new()),
-            cull_threshold: 0.0,
-            ..Default::default()
-        },
-        ..Default::default()
-    };
+    let blue_opts = found_scenes::bright_blue_prisms_options();
     let g = penumbra::global::global_pass(&blue, &blue_tracer, None, &blue_opts, &control)
         .expect("global pass");
     eprintln!(

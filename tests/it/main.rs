@@ -3,6 +3,7 @@
 
 mod disc;
 mod energy;
+mod found_scenes;
 mod global;
 mod local;
 mod obj;
