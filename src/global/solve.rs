@@ -252,6 +252,8 @@ struct Origin {
 /// A leaf's ray estimate of the fraction of a source it sees.
 #[derive(Clone, Copy, Debug)]
 struct Seen {
+    /// The source node the rays were aimed at (with the leaf, the seed).
+    source: NodeRef,
     fraction: f64,
     rays: u32,
 }
@@ -620,8 +622,9 @@ fn share_factor(
 /// A link's V is the average over its receiver node; a leaf of that node
 /// can see much more or much less (the footprint of a box on a floor sees
 /// nothing), and with the ancestor's V the leaf's row sums would not be its
-/// own. An estimate `previous` of as many rays or more is returned as it
-/// is: the rays would be the same (same seed) or fewer.
+/// own. An estimate `previous` of the same source with as many rays or
+/// more is returned as it is: the rays would be the same (same seed) or
+/// fewer.
 fn leaf_visibility(
     leaf: &ReceiverLeaf<'_>,
     link: &Link,
@@ -639,7 +642,7 @@ fn leaf_visibility(
         return None;
     }
     let rays = descent.rays_for(leaf.area * irradiance, LEAF_RAYS, MAX_LEAF_RAYS);
-    if let Some(seen) = previous.filter(|s| s.rays >= rays) {
+    if let Some(seen) = previous.filter(|s| s.source == link.source && s.rays >= rays) {
         return Some(seen);
     }
     let seed = seed_from(&[
@@ -657,7 +660,11 @@ fn leaf_visibility(
         rays,
         seed,
     );
-    Some(Seen { fraction, rays })
+    Some(Seen {
+        source: link.source,
+        fraction,
+        rays,
+    })
 }
 
 /// Splits the term of `link` (coefficient `c` on the leaf) over the
