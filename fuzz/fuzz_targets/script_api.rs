@@ -19,9 +19,8 @@
 //! penumbra forbids `unsafe`, so long campaigns are better built without a
 //! sanitizer (`cargo +nightly fuzz build -s none script_api`: 7.1 a
 //! second), then the corpus replayed once under ASan for the dependencies'
-//! `unsafe`,
-//! and the per-module coverage (`fuzz/tools/coverage_by_module.py`) read
-//! from a `-s leak` build, which is as fast and, unlike `-s none`, can
+//! `unsafe`, and the per-module coverage (`fuzz/tools/coverage_by_module.py`)
+//! read from a `-s leak` build, which is as fast and, unlike `-s none`, can
 //! symbolise `-print_coverage=1`.
 //! The test suite runs the same generator as the proptest
 //! `reliability::generated_programs_parse_and_never_panic`.
