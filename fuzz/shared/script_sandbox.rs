@@ -4,7 +4,7 @@
 //! limits tight enough that every input finishes quickly.
 
 use penumbra::script::{Limits, ScriptContext, Settings};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::{Arc, OnceLock};
 
 /// The temporary root (scripts may write only under its `out/`) and the
@@ -12,7 +12,9 @@ use std::sync::{Arc, OnceLock};
 pub fn context() -> &'static (PathBuf, ScriptContext) {
     static CTX: OnceLock<(PathBuf, ScriptContext)> = OnceLock::new();
     CTX.get_or_init(|| {
-        let root = std::env::temp_dir().join(format!("penumbra-fuzz-{}", std::process::id()));
+        let tmp = std::env::temp_dir();
+        remove_dead_folders(&tmp);
+        let root = tmp.join(format!("penumbra-fuzz-{}", std::process::id()));
         let work = root.join("work");
         std::fs::create_dir_all(&work).expect("a temporary folder");
         // Modules resolve only inside the script's folder, which a sandboxed
@@ -24,8 +26,7 @@ pub fn context() -> &'static (PathBuf, ScriptContext) {
             "export const K = 3;\nfn twice(x) { x * 2 }\n",
         )
         .expect("a module file");
-        std::fs::write(work.join("cycle.rhai"), "import \"cycle\" as c;\n")
-            .expect("a module file");
+        std::fs::write(work.join("cycle.rhai"), "import \"cycle\" as c;\n").expect("a module file");
         let settings = Settings {
             out_dir: Some(root.join("out")),
             quiet: true,
@@ -46,4 +47,33 @@ pub fn context() -> &'static (PathBuf, ScriptContext) {
         let ctx = ScriptContext::for_dir(&work, settings).expect("a script context");
         (root, ctx)
     })
+}
+
+/// Removes the folders of processes that have exited. With `-fork`, each
+/// libFuzzer job is a process that exits without dropping statics, so
+/// each left its folder behind (up to 1 MB of outputs): 68 folders in the
+/// first 14 minutes of a session-20 campaign, and 1,362 over session 19.
+/// Only where `/proc` tells which processes live; elsewhere nothing is
+/// removed, rather than a running process's folder.
+fn remove_dead_folders(tmp: &Path) {
+    let proc = Path::new("/proc");
+    if !proc.join("self").exists() {
+        return;
+    }
+    let Ok(entries) = std::fs::read_dir(tmp) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let pid = name
+            .to_str()
+            .and_then(|n| n.strip_prefix("penumbra-fuzz-"))
+            .and_then(|p| p.parse::<u32>().ok());
+        if let Some(pid) = pid {
+            if pid != std::process::id() && !proc.join(pid.to_string()).exists() {
+                // Best effort: another process may be removing it too.
+                let _ = std::fs::remove_dir_all(entry.path());
+            }
+        }
+    }
 }
