@@ -7,6 +7,10 @@ use penumbra::script::{Limits, ScriptContext, Settings};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, OnceLock};
 
+/// The start of each process's folder name in the temporary directory,
+/// followed by its pid: `remove_dead_folders` reads the pid back.
+const FOLDER_PREFIX: &str = "penumbra-fuzz-";
+
 /// The temporary root (scripts may write only under its `out/`) and the
 /// context, made once per process.
 pub fn context() -> &'static (PathBuf, ScriptContext) {
@@ -14,7 +18,7 @@ pub fn context() -> &'static (PathBuf, ScriptContext) {
     CTX.get_or_init(|| {
         let tmp = std::env::temp_dir();
         remove_dead_folders(&tmp);
-        let root = tmp.join(format!("penumbra-fuzz-{}", std::process::id()));
+        let root = tmp.join(format!("{FOLDER_PREFIX}{}", std::process::id()));
         let work = root.join("work");
         std::fs::create_dir_all(&work).expect("a temporary folder");
         // Modules resolve only inside the script's folder, which a sandboxed
@@ -67,7 +71,7 @@ fn remove_dead_folders(tmp: &Path) {
         let name = entry.file_name();
         let pid = name
             .to_str()
-            .and_then(|n| n.strip_prefix("penumbra-fuzz-"))
+            .and_then(|n| n.strip_prefix(FOLDER_PREFIX))
             .and_then(|p| p.parse::<u32>().ok());
         if let Some(pid) = pid {
             if pid != std::process::id() && !proc.join(pid.to_string()).exists() {
