@@ -130,6 +130,7 @@ impl Opts {
             quiet: self.quiet,
             control,
             output: None,
+            diagnostics: None,
         }
     }
 }

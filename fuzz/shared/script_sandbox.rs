@@ -33,7 +33,9 @@ pub fn context() -> &'static (PathBuf, ScriptContext) {
         std::fs::write(work.join("cycle.rhai"), "import \"cycle\" as c;\n").expect("a module file");
         let settings = Settings {
             out_dir: Some(root.join("out")),
-            quiet: true,
+            // Not quiet: the warnings (coincident polygons, no emitter) and
+            // `debug` are code paths too; they go to a sink, not stderr.
+            quiet: false,
             limits: Limits {
                 max_operations: 20_000,
                 max_call_levels: 16,
@@ -46,6 +48,7 @@ pub fn context() -> &'static (PathBuf, ScriptContext) {
                 ..Limits::default()
             },
             output: Some(Arc::new(|_: &str| {})),
+            diagnostics: Some(Arc::new(|_: &str| {})),
             ..Settings::default()
         };
         let ctx = ScriptContext::for_dir(&work, settings).expect("a script context");

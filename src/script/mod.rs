@@ -53,12 +53,16 @@ pub struct Settings {
     pub allow_write: Vec<PathBuf>,
     /// Sandbox limits.
     pub limits: Limits,
-    /// Suppress progress and debug output.
+    /// Suppress warnings and `debug` output.
     pub quiet: bool,
     /// Cancellation and progress for long stages.
     pub control: Control,
     /// Receives `print` output; stdout when `None`.
     pub output: Option<Arc<OutputFn>>,
+    /// Receives warnings (`warning: …`) and `debug` output (`[script:3] …`),
+    /// one line per call; standard error when `None`. An embedder (or the
+    /// fuzz sandbox) can keep them without losing them to quiet.
+    pub diagnostics: Option<Arc<OutputFn>>,
 }
 
 /// What the bindings may touch: the script's folder, the output folder,
@@ -183,7 +187,8 @@ impl ScriptContext {
         self.inner.settings.quiet
     }
 
-    /// Prints `warning: {message}` on standard error, unless quiet, and
+    /// Reports `warning: {message}` (to [`Settings::diagnostics`], else
+    /// standard error), unless quiet, and
     /// only the first time this run (or REPL session) meets this exact
     /// message: a sweep solving one flawed scene twenty times warns once.
     /// For survivable trouble found when a stage consumes a scene (the
@@ -200,8 +205,20 @@ impl ScriptContext {
             .unwrap_or_else(|e| e.into_inner())
             .insert(message.to_string());
         if first {
-            use std::io::Write;
-            let _ = writeln!(std::io::stderr().lock(), "warning: {message}");
+            self.diagnose(&format!("warning: {message}"));
+        }
+    }
+
+    /// Writes one diagnostic line (a warning or `debug` output) to
+    /// [`Settings::diagnostics`], else standard error; quiet is the
+    /// caller's business.
+    fn diagnose(&self, line: &str) {
+        match &self.inner.settings.diagnostics {
+            Some(f) => f(line),
+            None => {
+                use std::io::Write;
+                let _ = writeln!(std::io::stderr().lock(), "{line}");
+            }
         }
     }
 
@@ -263,14 +280,14 @@ pub fn create_engine(ctx: &ScriptContext) -> Engine {
     });
     let out = ctx.clone();
     engine.on_print(move |s| out.print(s));
-    let quiet = ctx.quiet();
+    let diag = ctx.clone();
     engine.on_debug(move |s, src, pos| {
-        if !quiet {
+        if !diag.quiet() {
             let src = src.unwrap_or("script");
-            match pos.line() {
-                Some(l) => eprintln!("[{src}:{l}] {s}"),
-                None => eprintln!("[{src}] {s}"),
-            }
+            diag.diagnose(&match pos.line() {
+                Some(l) => format!("[{src}:{l}] {s}"),
+                None => format!("[{src}] {s}"),
+            });
         }
     });
     engine.set_module_resolver(resolver::Resolver::new(ctx.clone()));

@@ -1356,7 +1356,8 @@ mod fuzz_like {
             std::fs::write(d.path().join("work/a.rhai"), "import \"a\" as a;").unwrap();
             let settings = Settings {
                 out_dir: Some(d.path().join("out")),
-                quiet: true,
+                // As the fuzz sandbox: warnings and `debug` run, into a sink.
+                quiet: false,
                 limits: Limits {
                     max_operations: 20_000,
                     max_call_levels: 16,
@@ -1368,6 +1369,7 @@ mod fuzz_like {
                     ..Limits::default()
                 },
                 output: Some(Arc::new(|_: &str| {})),
+                diagnostics: Some(Arc::new(|_: &str| {})),
                 ..Settings::default()
             };
             let ctx = ScriptContext::for_dir(&d.path().join("work"), settings).unwrap();

@@ -475,6 +475,52 @@ fn coincident_quads_warn_once_on_stderr_unless_quiet() {
     assert!(!err.contains("warning:"), "--quiet printed {err:?}");
 }
 
+/// An embedder's `diagnostics` sink gets the warnings (each once however
+/// many passes meet it) and `debug` lines, `output` gets only `print`, and
+/// quiet silences the sink too.
+#[test]
+fn warnings_and_debug_go_to_the_diagnostics_sink_unless_quiet() {
+    let source = r#"let grey = material(#{ reflectance: [0.5, 0.5, 0.5] });
+let s = scene();
+s.add_quad([0, 0, 0], [0, 0, 2], [2, 0, 0], grey);
+s.add_quad([0.5, 0, 0.5], [0, 0, 1], [1, 0, 0], grey);
+let opts = #{ accuracy: "low", discontinuities: "none" };
+global_pass(s, opts);
+global_pass(s, opts);
+debug("two passes");
+print("done");
+"#;
+    for quiet in [false, true] {
+        let dir = tempfile::tempdir().unwrap();
+        let (mut s, printed) = settings(dir.path());
+        let diagnosed = Arc::new(Mutex::new(Vec::<String>::new()));
+        let sink = diagnosed.clone();
+        s.quiet = quiet;
+        s.diagnostics = Some(Arc::new(move |l: &str| {
+            sink.lock().unwrap().push(l.to_string())
+        }));
+        let ctx = script::ScriptContext::for_dir(dir.path(), s).unwrap();
+        let _ = script::run_source(&ctx, "sink.rhai", source, &[]).unwrap();
+        assert_eq!(*printed.lock().unwrap(), ["done"]);
+        let diagnosed = diagnosed.lock().unwrap().clone();
+        if quiet {
+            assert!(diagnosed.is_empty(), "quiet, yet: {diagnosed:?}");
+        } else {
+            assert_eq!(
+                diagnosed,
+                [
+                    "warning: scene has 1 coincident overlapping polygon pair (0 & 1): the later \
+                     lies on the earlier, which is dark beneath it; reorder or move them if that \
+                     is not meant (see s.coincident_pairs())",
+                    "warning: the scene has no emitter, so every radiosity and pixel is 0; give a \
+                     polygon a material with `emission` (see s.emitters())",
+                    r#"[sink.rhai:8] "two passes""#,
+                ]
+            );
+        }
+    }
+}
+
 /// A scene without an emitter solves (a sweep may add the lights later),
 /// but the pass says why everything is black: one line however many
 /// passes run, none with `--quiet`.
