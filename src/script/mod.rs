@@ -39,7 +39,8 @@ use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
-/// Where `print` output goes (stdout when unset).
+/// A line sink: where `print` output ([`Settings::output`]) or warnings and
+/// `debug` lines ([`Settings::diagnostics`]) go.
 pub type OutputFn = dyn Fn(&str) + Send + Sync;
 
 /// How a script run is configured: every field has a sensible default.
