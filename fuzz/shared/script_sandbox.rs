@@ -16,6 +16,18 @@ const FOLDER_PREFIX: &str = "penumbra-fuzz-";
 pub fn context() -> &'static (PathBuf, ScriptContext) {
     static CTX: OnceLock<(PathBuf, ScriptContext)> = OnceLock::new();
     CTX.get_or_init(|| {
+        // One rayon worker. With a worker per core, which thread steals
+        // which job is part of each input's coverage, so campaigns kept
+        // "finding" schedules: the same 233 inputs replayed twice covered
+        // 20,726 and 20,739 edges, or 20,703 and 20,611 under different
+        // load (96 of the 99 per-function differences in rayon-core,
+        // crossbeam and std); with one worker 20,328 and 20,323. penumbra's
+        // results do not depend on the thread count (tests/it/reliability.rs
+        // checks 1 against 2), and with `-fork=1` a job has one core anyway.
+        // Fails only if the pool already exists, which is then the one used.
+        let _ = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build_global();
         let tmp = std::env::temp_dir();
         remove_dead_folders(&tmp);
         let root = tmp.join(format!("{FOLDER_PREFIX}{}", std::process::id()));
