@@ -137,8 +137,14 @@ impl Opts {
 
 /// Wall time per stage, from the progress reports: a run of a stage lasts
 /// from its first report (every stage reports 0 done when it starts) to
-/// its last, and the runs of a stage that runs several times (one render
-/// per view, one local pass per method) are summed.
+/// its final one, and the runs of a stage that runs several times (one
+/// render per view, one local pass per method) are summed. A run that
+/// never reports its end (a stage that failed or was cancelled) lasts
+/// until the next stage starts or the summary is taken: stages run one
+/// at a time, and a global pass stopped by `max_links` in its first
+/// iteration, seconds in, had reported only its start (0.00 s). Script
+/// work between a caught failure and the next stage counts to the failed
+/// stage.
 #[derive(Default)]
 struct StageTimes {
     /// Stage names in the order they first ran, with their summed time.
@@ -158,8 +164,10 @@ impl StageTimes {
                 i
             }
             None if done == 0 || !self.done.iter().any(|(s, _)| s == stage) => {
+                // A new stage: any run still open ended unfinished.
+                self.close_open(now);
                 self.open.push((stage.to_string(), now, now));
-                self.open.len() - 1
+                0
             }
             None => return false,
         };
@@ -177,13 +185,17 @@ impl StageTimes {
         }
     }
 
-    /// Closes unfinished runs (a cancelled or failed stage) and returns
-    /// `stages: initial linking 1.2 s · global pass 3.1 s · …`, or `None`
-    /// when no stage ran.
-    fn summary(&mut self) -> Option<String> {
-        for (s, first, last) in std::mem::take(&mut self.open) {
-            self.add(s, last - first);
+    /// Ends the unfinished runs (a failed or cancelled stage) at `end`.
+    fn close_open(&mut self, end: Instant) {
+        for (s, first, _) in std::mem::take(&mut self.open) {
+            self.add(s, end - first);
         }
+    }
+
+    /// Closes unfinished runs and returns `stages: initial linking 1.2 s ·
+    /// global pass 3.1 s · …`, or `None` when no stage ran.
+    fn summary(&mut self) -> Option<String> {
+        self.close_open(Instant::now());
         if self.done.is_empty() {
             return None;
         }
@@ -346,5 +358,49 @@ fn run(cli: Cli, control: Control, times: &Mutex<StageTimes>) -> anyhow::Result<
                 .context("the REPL failed")?;
             Ok(ExitCode::SUCCESS)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::StageTimes;
+    use std::time::{Duration, Instant};
+
+    fn time_of(t: &StageTimes, stage: &str) -> Duration {
+        t.done
+            .iter()
+            .find(|(s, _)| s == stage)
+            .map(|(_, d)| *d)
+            .unwrap_or_else(|| panic!("no {stage} in {:?}", t.done))
+    }
+
+    #[test]
+    fn a_stage_that_never_finishes_lasts_until_the_next_one_starts() {
+        let mut t = StageTimes::default();
+        let before = Instant::now();
+        assert!(t.report("global pass", 0, false));
+        std::thread::sleep(Duration::from_millis(30));
+        assert!(t.report("render", 0, false));
+        let after = Instant::now();
+        assert!(t.report("render", 4, true));
+        let global = time_of(&t, "global pass");
+        assert!(global >= Duration::from_millis(30), "{global:?}");
+        assert!(global <= after - before, "{global:?}");
+        // A late worker report of the closed stage starts nothing.
+        assert!(!t.report("global pass", 3, false));
+        assert_eq!(t.open.len(), 0);
+    }
+
+    #[test]
+    fn a_stage_open_at_the_summary_lasts_until_the_summary() {
+        let mut t = StageTimes::default();
+        assert!(t.report("initial linking", 0, false));
+        assert!(t.report("initial linking", 9, true));
+        assert!(t.report("global pass", 0, false));
+        std::thread::sleep(Duration::from_millis(30));
+        let line = t.summary().expect("two stages ran");
+        assert!(time_of(&t, "global pass") >= Duration::from_millis(30));
+        assert!(line.starts_with("stages: initial linking "), "{line}");
+        assert!(line.contains(" · global pass "), "{line}");
     }
 }
