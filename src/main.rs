@@ -149,8 +149,9 @@ impl Opts {
 struct StageTimes {
     /// Stage names in the order they first ran, with their summed time.
     done: Vec<(String, Duration)>,
-    /// Runs in progress: stage → (first report, last report).
-    open: Vec<(String, Instant, Instant)>,
+    /// The run in progress, as (stage, first report, last report): stages
+    /// run one at a time.
+    open: Option<(String, Instant, Instant)>,
 }
 
 impl StageTimes {
@@ -158,21 +159,16 @@ impl StageTimes {
     /// that arrives after the stage's final one), which starts nothing.
     fn report(&mut self, stage: &str, done: u64, finished: bool) -> bool {
         let now = Instant::now();
-        let i = match self.open.iter().position(|(s, _, _)| s == stage) {
-            Some(i) => {
-                self.open[i].2 = now;
-                i
-            }
-            None if done == 0 || !self.done.iter().any(|(s, _)| s == stage) => {
-                // A new stage: any run still open ended unfinished.
+        match &mut self.open {
+            Some((s, _, last)) if s == stage => *last = now,
+            _ if done == 0 || !self.done.iter().any(|(s, _)| s == stage) => {
+                // A new stage: a run still open ended unfinished.
                 self.close_open(now);
-                self.open.push((stage.to_string(), now, now));
-                0
+                self.open = Some((stage.to_string(), now, now));
             }
-            None => return false,
-        };
-        if finished {
-            let (s, first, last) = self.open.remove(i);
+            _ => return false,
+        }
+        if finished && let Some((s, first, last)) = self.open.take() {
             self.add(s, last - first);
         }
         true
@@ -185,14 +181,14 @@ impl StageTimes {
         }
     }
 
-    /// Ends the unfinished runs (a failed or cancelled stage) at `end`.
+    /// Ends the unfinished run (a failed or cancelled stage) at `end`.
     fn close_open(&mut self, end: Instant) {
-        for (s, first, _) in std::mem::take(&mut self.open) {
+        if let Some((s, first, _)) = self.open.take() {
             self.add(s, end - first);
         }
     }
 
-    /// Closes unfinished runs and returns `stages: initial linking 1.2 s ·
+    /// Closes an unfinished run and returns `stages: initial linking 1.2 s ·
     /// global pass 3.1 s · …`, or `None` when no stage ran.
     fn summary(&mut self) -> Option<String> {
         self.close_open(Instant::now());
@@ -388,7 +384,7 @@ mod tests {
         assert!(global <= after - before, "{global:?}");
         // A late worker report of the closed stage starts nothing.
         assert!(!t.report("global pass", 3, false));
-        assert_eq!(t.open.len(), 0);
+        assert!(t.open.is_none());
     }
 
     #[test]
