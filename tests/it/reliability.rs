@@ -711,34 +711,24 @@ fn cancel_after(control: &Control, delay: Duration) -> std::thread::JoinHandle<I
 fn check_global_pass_cancels(scene: &penumbra::scene::Scene, delay: Duration) {
     use penumbra::global::{Accuracy, GlobalError, GlobalOptions, global_pass};
     let tracer = penumbra::trace::Tracer::new(scene);
-    let stage = Arc::new(Mutex::new(String::new()));
-    let seen = stage.clone();
-    let control = Control::none().with_progress(Arc::new(move |st: &str, _, _| {
-        *seen.lock().unwrap() = st.to_string();
-    }));
     // Finer than the "high" preset so the pass outlasts the delay.
     let mut opts = GlobalOptions::with_accuracy(Accuracy::High);
     opts.tolerance = Some(0.02);
-    let flagged = cancel_after(&control, delay);
-    let started = Instant::now();
-    let r = global_pass(scene, &tracer, None, &opts, &control);
-    let done = Instant::now();
-    let flagged = flagged.join().unwrap();
-    assert!(
-        done >= flagged,
-        "the pass finished in {:?}, before the cancellation: make the test scene harder",
-        done - started
-    );
-    assert!(
-        matches!(r, Err(GlobalError::Cancelled(_))),
-        "expected Cancelled, got {:?}",
-        r.map(|g| g.stats)
-    );
-    let lag = done - flagged;
-    assert!(
-        lag < Duration::from_secs(1),
-        "stopped {lag:?} after the flag, during `{}`",
-        stage.lock().unwrap()
+    check_cancels(
+        "global pass",
+        delay,
+        |c| {
+            // The sub-stage it stopped in, printed for a failing lag.
+            let stage = Arc::new(Mutex::new(String::new()));
+            let seen = stage.clone();
+            let c = c.clone().with_progress(Arc::new(move |st: &str, _, _| {
+                *seen.lock().unwrap() = st.to_string();
+            }));
+            let r = global_pass(scene, &tracer, None, &opts, &c);
+            eprintln!("global pass returned during `{}`", stage.lock().unwrap());
+            r
+        },
+        |r| matches!(r, Err(GlobalError::Cancelled(_))),
     );
 }
 
@@ -1663,39 +1653,63 @@ mod form_factors {
 // render) within a second, and a REPL session that survives a cancelled
 // stage.
 
-/// Runs `stage` with a control cancelled after `delay`; checks it finished
-/// after the flag, within a second of it, and that `cancelled` says the
-/// result is a cancellation.
+/// Runs `stage` with a control cancelled after `delay`; checks it stopped
+/// within a second of the flag with a result that `cancelled` accepts.
+///
+/// A stage that finishes before the flag proves nothing, and how soon it
+/// finishes depends on the machine (CI once ran the gallery's
+/// discontinuities in 183 ms, under a 200 ms delay). So the delay halves
+/// and the stage runs again, down to a sixteenth of `delay`; only a stage
+/// that beats even that fails, asking for a harder test.
 fn check_cancels<T>(
     what: &str,
     delay: Duration,
-    stage: impl FnOnce(&Control) -> T,
-    cancelled: impl FnOnce(&T) -> bool,
+    mut stage: impl FnMut(&Control) -> T,
+    cancelled: impl Fn(&T) -> bool,
 ) {
-    let control = Control::none();
-    let flagged = cancel_after(&control, delay);
-    let started = Instant::now();
-    let r = stage(&control);
-    let done = Instant::now();
-    let flagged = flagged.join().unwrap();
-    assert!(
-        done >= flagged,
-        "{what} finished in {:?}, before the cancellation: make the test harder",
-        done - started
-    );
-    assert!(cancelled(&r), "{what} did not report a cancellation");
-    eprintln!("{what}: stopped {:?} after the flag", done - flagged);
-    assert!(
-        done - flagged < Duration::from_secs(1),
-        "{what} stopped {:?} after the flag",
-        done - flagged
-    );
+    let mut delay = delay;
+    for attempt in 0..5 {
+        let control = Control::none();
+        let flagged = cancel_after(&control, delay);
+        let started = Instant::now();
+        let r = stage(&control);
+        let done = Instant::now();
+        let flagged = flagged.join().unwrap();
+        if done < flagged {
+            assert!(
+                attempt < 4,
+                "{what} finished in {:?}, before a cancellation after {delay:?}: make the test harder",
+                done - started
+            );
+            eprintln!(
+                "{what} finished in {:?}, before the flag at {delay:?}: halving the delay",
+                done - started
+            );
+            delay /= 2;
+            continue;
+        }
+        assert!(cancelled(&r), "{what} did not report a cancellation");
+        eprintln!("{what}: stopped {:?} after the flag", done - flagged);
+        assert!(
+            done - flagged < Duration::from_secs(1),
+            "{what} stopped {:?} after the flag",
+            done - flagged
+        );
+        return;
+    }
 }
 
 #[test]
 fn cancelling_discontinuities_returns_within_a_second() {
     use penumbra::disc::{DiscontinuityError, DiscontinuityOptions, locate};
-    let scene = penumbra::scene::library::gallery().unwrap();
+    use penumbra::scene::library::{GalleryOptions, gallery_with};
+    // Four times the default gallery's furniture: the default one took
+    // 206 ms here, too close to any delay worth waiting for.
+    let scene = gallery_with(&GalleryOptions {
+        groups: 32,
+        ..GalleryOptions::default()
+    })
+    .unwrap();
     let tracer = penumbra::trace::Tracer::new(&scene);
     check_cancels(
         "discontinuities",
@@ -1734,9 +1748,10 @@ fn cancelling_a_local_pass_returns_within_a_second() {
     use penumbra::local::{LocalError, LocalOptions, local_pass};
     let (scene, tracer, d, g) = exhibit_solution();
     let lopts = LocalOptions::default();
+    // The whole pass took 425 ms here.
     check_cancels(
         "local pass",
-        Duration::from_millis(300),
+        Duration::from_millis(100),
         |c| local_pass(&scene, &tracer, &g, Some(&d), &lopts, c),
         |r| matches!(r, Err(LocalError::Cancelled(_))),
     );
@@ -1799,15 +1814,24 @@ fn cancelling_the_coincident_search_and_the_import_returns_within_a_second() {
     );
     let mut edited = fan.clone();
     edited.mark_edited();
+    // Stacking changes the scene, so each attempt stacks a fresh copy;
+    // the last one is the cancelled one.
+    let mut stacked = None;
     check_cancels(
         "stacking",
         Duration::from_millis(300),
-        |c| edited.stack_coincident_with(c),
+        |c| {
+            let mut e = edited.clone();
+            let r = e.stack_coincident_with(c);
+            stacked = Some(e);
+            r
+        },
         |r| r.is_err(),
     );
-    assert!(edited.stack_pending());
-    assert_eq!(edited.stack_coincident_with(&Control::none()), Ok(0));
-    assert!(!edited.stack_pending());
+    let mut stacked = stacked.unwrap();
+    assert!(stacked.stack_pending());
+    assert_eq!(stacked.stack_coincident_with(&Control::none()), Ok(0));
+    assert!(!stacked.stack_pending());
     check_cancels(
         "OBJ import",
         Duration::from_millis(300),
@@ -1824,7 +1848,7 @@ fn cancelling_the_coincident_search_and_the_import_returns_within_a_second() {
         Duration::from_millis(300),
         |c| {
             settings.control = c.clone();
-            script::run_file(&script, settings, &[])
+            script::run_file(&script, settings.clone(), &[])
         },
         |r| matches!(r, Err(e) if e.kind == ErrorKind::Cancelled),
     );
