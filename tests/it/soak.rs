@@ -18,6 +18,15 @@
 //! do: the later lies on the earlier) and held to 1 % like the others;
 //! they are also summarised apart.
 //!
+//! Session 26 build, seeds 0..500 at low (422 s on a 2-core machine, a
+//! fuzz campaign on the other core): 0 panics, 0 stage errors, none
+//! stopped at a budget, 10,409 polygons, 205,031 leaves, 848,521
+//! elements, VmHWM 36.8 MB, slowest scene 4.99 s (seed 493). Energy
+//! balance: median 0.19 %, 90th percentile 0.45 %, **500 of 500 within
+//! 1 %** (466 within 0.5 %), worst 0.94 % (seed 16); the 201 stacked
+//! ones: 201 within 1 %. Power lost into contacts: worst 0.08 % (seed
+//! 277), 15 scenes above 1e-4.
+//!
 //! Session 12 build, seeds 0..500 at low (414 s on a 2-core machine, a
 //! fuzzer running beside it): 0 panics, 0 stage errors, none stopped at a
 //! budget, 10,409 polygons, 205,031 leaves, 848,517 elements, VmHWM 36 MB,
